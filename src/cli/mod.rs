@@ -1,0 +1,1 @@
+//! Subcommands of the `cardiomech` program, one module each.

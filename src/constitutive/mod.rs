@@ -1,0 +1,96 @@
+//! Constitutive laws: 2D hyperelastic strain energies and the active-strain composition.
+//!
+//! Conventions (used by every law and by the mechanics assembler):
+//! - `F` is the 2x2 deformation gradient, `F_ij = d x_i / d X_j`;
+//! - energies are per unit *reference* area;
+//! - `P = dPsi/dF` is the first Piola–Kirchhoff stress, `P_ij = dPsi / dF_ij`;
+//! - the tangent `A = dP/dF` is stored as a [`Tangent`] (4x4) acting on the row-major
+//!   flattening `vec(F) = [F11, F12, F21, F22]`: `A[(2i + j, 2k + l)] = dP_ij / dF_kl`.
+//!
+//! The assembler in [`crate::mechanics`] only sees [`StrainEnergy`]; the active-strain
+//! composition [`ActiveStrain`] turns any passive law [`PassiveEnergy`] plus a
+//! volumetric penalty [`VolumetricEnergy`] into one (SPEC §1, paper eq. (26)–(27)).
+
+use nalgebra::{Matrix2, Matrix4, Vector2};
+
+/// A 2x2 real matrix (deformation gradients, stresses).
+pub type Mat2 = Matrix2<f64>;
+/// A 2-vector (fibre directions, displacements).
+pub type Vec2 = Vector2<f64>;
+/// The tangent `dP/dF` on the row-major flattening of 2x2 matrices (see module docs).
+pub type Tangent = Matrix4<f64>;
+
+/// Row-major flat index of entry `(i, j)` of a 2x2 matrix: `2 i + j`.
+#[inline]
+pub const fn flat(i: usize, j: usize) -> usize {
+    2 * i + j
+}
+
+/// What a strain energy knows about the material point besides `F`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialPoint {
+    /// Active (micro) deformation `Fo` (identity when passive).
+    pub fo: Mat2,
+    /// Unit fibre direction `n` in the reference configuration.
+    pub fibre: Vec2,
+}
+
+impl MaterialPoint {
+    /// A passive point (`Fo = I`) with fibres along `fibre`.
+    pub fn passive(fibre: Vec2) -> Self {
+        Self {
+            fo: Mat2::identity(),
+            fibre,
+        }
+    }
+}
+
+/// Energy, stress and tangent of a strain energy at one `F`, computed together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Response {
+    /// `Psi(F)` per unit reference area.
+    pub energy: f64,
+    /// First Piola–Kirchhoff stress `P = dPsi/dF`.
+    pub stress: Mat2,
+    /// Tangent `A = dP/dF` (see module docs for the index convention).
+    pub tangent: Tangent,
+}
+
+/// A strain energy `Psi(F; point)` of the tissue, the only thing the mechanics
+/// assembler needs to know about the material.
+///
+/// Implementors provide [`StrainEnergy::evaluate`]; the parts are derived from it but
+/// may be overridden when cheaper.
+pub trait StrainEnergy: Send + Sync {
+    /// Energy, stress and tangent at `f`.
+    fn evaluate(&self, f: &Mat2, at: &MaterialPoint) -> Response;
+
+    /// `Psi(F)`.
+    fn energy(&self, f: &Mat2, at: &MaterialPoint) -> f64 {
+        self.evaluate(f, at).energy
+    }
+
+    /// `P = dPsi/dF`.
+    fn stress(&self, f: &Mat2, at: &MaterialPoint) -> Mat2 {
+        self.evaluate(f, at).stress
+    }
+
+    /// `dP/dF`.
+    fn tangent(&self, f: &Mat2, at: &MaterialPoint) -> Tangent {
+        self.evaluate(f, at).tangent
+    }
+}
+
+/// A passive strain energy `W(Fe; n)` of the elastic part of the deformation
+/// (intermediate configuration), e.g. neo-Hookean or an exponential fibre law.
+pub trait PassiveEnergy: Send + Sync {
+    /// `W(Fe)`, its stress `dW/dFe` and tangent `d^2 W / dFe^2`, with fibre direction
+    /// `fibre` (unit, as seen by the intermediate configuration).
+    fn evaluate(&self, fe: &Mat2, fibre: &Vec2) -> Response;
+}
+
+/// A volumetric energy `U(J)` penalising area change, `J = det F`.
+pub trait VolumetricEnergy: Send + Sync {
+    /// `(U(J), U'(J), U''(J))`.
+    fn evaluate(&self, j: f64) -> (f64, f64, f64);
+}

@@ -1,0 +1,1 @@
+//! The tissue stepper, spiral-initiation protocols and electrical observables.

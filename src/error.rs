@@ -1,0 +1,199 @@
+//! The crate's error type.
+//!
+//! Every fallible public function returns [`Result`]. Variants carry structured
+//! fields (the offending value, the expected range, where in the grid) so a caller can
+//! react programmatically, and their `Display` is a one-line message fit for a CLI.
+
+use std::path::PathBuf;
+
+/// Result alias used throughout the crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in cardiomech.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A model or numerical parameter is outside its admissible range.
+    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        /// Parameter name as it appears in the configuration.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// What the parameter must satisfy.
+        reason: &'static str,
+    },
+    /// The explicit diffusion step would be unstable.
+    #[error("time step dt = {dt} exceeds the explicit diffusion stability limit {limit:.6} (reduce dt or the conductivity)")]
+    UnstableTimeStep {
+        /// Requested time step.
+        dt: f64,
+        /// Largest stable time step for this operator.
+        limit: f64,
+    },
+    /// The grid has too few nodes for the periodic stencils.
+    #[error("grid {nx} x {ny} is too small: at least {min} nodes per side are needed")]
+    GridTooSmall {
+        /// Nodes along X.
+        nx: usize,
+        /// Nodes along Y.
+        ny: usize,
+        /// Minimum nodes per side.
+        min: usize,
+    },
+    /// An array does not have the shape the operation needs.
+    #[error("shape mismatch for {what}: expected {expected}, found {found}")]
+    ShapeMismatch {
+        /// Which array.
+        what: &'static str,
+        /// The shape that was needed.
+        expected: String,
+        /// The shape that was given.
+        found: String,
+    },
+    /// A non-finite or exploding value appeared in a field.
+    #[error("blow-up in `{field}` at t = {time}: value {value} at node (i = {i}, j = {j})")]
+    BlowUp {
+        /// Field name (`v`, `w`, ...).
+        field: &'static str,
+        /// Simulation time of the step that produced it.
+        time: f64,
+        /// Node index along X.
+        i: usize,
+        /// Node index along Y.
+        j: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// An input array contains a NaN or an infinity.
+    #[error("non-finite value in {what} at flat index {index}")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Flat index of the first offending entry.
+        index: usize,
+    },
+    /// The ionic model does not implement the requested integration scheme.
+    #[error("ionic model `{model}` does not support the {scheme} scheme")]
+    UnsupportedScheme {
+        /// Model name.
+        model: String,
+        /// Scheme name.
+        scheme: String,
+    },
+    /// The nonlinear mechanics solve did not converge.
+    #[error("mechanics: Newton did not converge in {iterations} iterations (residual {residual:.3e}, tolerance {tolerance:.3e})")]
+    NoConvergence {
+        /// Iterations performed.
+        iterations: usize,
+        /// Final residual norm.
+        residual: f64,
+        /// Requested tolerance.
+        tolerance: f64,
+    },
+    /// The deformation inverted an element (J <= 0).
+    #[error("mechanics: inverted element, J = {jacobian:.4e} <= 0 at mechanics node (I = {i}, J = {j})")]
+    InvertedElement {
+        /// The Jacobian determinant found.
+        jacobian: f64,
+        /// Mechanics node index along X.
+        i: usize,
+        /// Mechanics node index along Y.
+        j: usize,
+    },
+    /// The mechanics residual became NaN or infinite.
+    #[error("mechanics: non-finite residual at Newton iteration {iteration}")]
+    NonFiniteResidual {
+        /// Newton iteration at which it happened.
+        iteration: usize,
+    },
+    /// The sparse linear solver failed (singular or malformed matrix).
+    #[error("linear solver: {0}")]
+    LinearSolver(String),
+    /// A configuration file or value is invalid.
+    #[error("configuration: {0}")]
+    Config(String),
+    /// A file is not in the expected format (wrong magic, version, truncated, ...).
+    #[error("{path}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An operating-system I/O error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file involved.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl Error {
+    /// Wraps an I/O error with the path it concerns.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// A format error for `path`.
+    pub fn format(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
+        Error::Format {
+            path: path.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] otherwise.
+pub fn ensure_positive(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
+}
+
+/// Checks that `value` is finite and non-negative.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] otherwise.
+pub fn ensure_non_negative(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and >= 0",
+        })
+    }
+}
+
+/// Checks that `value` is finite.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] otherwise.
+pub fn ensure_finite(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite",
+        })
+    }
+}

@@ -1,0 +1,3 @@
+//! File formats: NPY arrays, checkpoints, pictures.
+
+pub mod npy;

@@ -1,0 +1,120 @@
+//! Ionic models: the reaction part of the monodomain equation.
+//!
+//! An [`IonicModel`] is a *stateless description* (parameters, names of the state
+//! variables, resting state), in the manner of openCARP's LIMPET and Myokit: the per-cell
+//! state is owned by the caller as plain arrays, and the model advances a *batch* of
+//! cells at once, so the same model runs in a single cell ([`crate::ionic::cell`]), on a
+//! tissue row of a stepper, or anywhere else.
+//!
+//! # State layout
+//!
+//! For a batch of `n` cells the potential is `v: &[f64]` (length `n`) and the other
+//! state variables are `states: &mut [f64]` of length `n * n_states()`, cell-major:
+//! state `s` of cell `c` is `states[c * n_states() + s]`. A contiguous range of cells is
+//! therefore a contiguous sub-slice of both arrays, which is what the row-parallel
+//! stepper hands out.
+//!
+//! # Sign convention
+//!
+//! `dv/dt = f_v(v, s) + source`, where `f_v` is the model's reaction (the negative of
+//! the ionic current) and `source` is whatever the caller adds per cell: the diffusion
+//! term, a stimulus, minus the stretch-activated current. Sources are given per cell, so
+//! new currents plug in without touching the model.
+
+use serde::{Deserialize, Serialize};
+
+/// Time-integration scheme for the reaction step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// The paper's semi-implicit step (eqs. (29)–(30)): the cubic is implicit in its
+    /// linear factor, the recovery equation implicit in `w`. Model-specific.
+    SemiImplicit,
+    /// Forward Euler on every variable, with the old values on the right-hand side.
+    ExplicitEuler,
+}
+
+impl Scheme {
+    /// Name used in the configuration and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::SemiImplicit => "semi-implicit",
+            Scheme::ExplicitEuler => "explicit-euler",
+        }
+    }
+}
+
+impl std::fmt::Display for Scheme {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A cell model of cardiac excitation, evaluated on batches of cells.
+pub trait IonicModel: Send + Sync {
+    /// Short name (for messages and output metadata).
+    fn name(&self) -> &str;
+
+    /// Names of the state variables other than `v`, in storage order.
+    fn state_names(&self) -> &[&'static str];
+
+    /// Number of state variables other than `v`.
+    fn n_states(&self) -> usize {
+        self.state_names().len()
+    }
+
+    /// Resting potential and resting values of the other state variables.
+    fn resting_state(&self) -> (f64, Vec<f64>);
+
+    /// Reaction rates of one cell: returns `f_v(v, s)` (so that `dv/dt = f_v + source`)
+    /// and writes `ds/dt` into `dstates` (length `n_states()`).
+    fn rates(&self, v: f64, states: &[f64], dstates: &mut [f64]) -> f64;
+
+    /// Whether [`IonicModel::step`] implements `scheme`. Steppers check this once, at
+    /// construction. The default supports [`Scheme::ExplicitEuler`] only.
+    fn supports(&self, scheme: Scheme) -> bool {
+        scheme == Scheme::ExplicitEuler
+    }
+
+    /// Advances a batch of cells by `dt`: reads `v` and `source` (length `n`), updates
+    /// `states` (length `n * n_states()`) in place and writes the new potential into
+    /// `v_new` (length `n`).
+    ///
+    /// The default implementation is forward Euler through [`IonicModel::rates`];
+    /// models override it with faster batched kernels and other schemes. Callers must
+    /// only pass a `scheme` for which [`IonicModel::supports`] is `true`.
+    fn step(
+        &self,
+        scheme: Scheme,
+        dt: f64,
+        v: &[f64],
+        source: &[f64],
+        states: &mut [f64],
+        v_new: &mut [f64],
+    ) {
+        debug_assert!(self.supports(scheme));
+        explicit_euler_step(self, dt, v, source, states, v_new);
+    }
+}
+
+/// Forward Euler for any model, through its [`IonicModel::rates`]:
+/// `v' = v + dt (f_v + source)`, `s' = s + dt ds/dt`.
+pub fn explicit_euler_step<M: IonicModel + ?Sized>(
+    model: &M,
+    dt: f64,
+    v: &[f64],
+    source: &[f64],
+    states: &mut [f64],
+    v_new: &mut [f64],
+) {
+    let ns = model.n_states();
+    let mut ds = vec![0.0; ns];
+    for (c, ((&vc, &src), vn)) in v.iter().zip(source).zip(v_new.iter_mut()).enumerate() {
+        let s = &mut states[c * ns..(c + 1) * ns];
+        let fv = model.rates(vc, s, &mut ds);
+        *vn = vc + dt * (fv + src);
+        for (si, dsi) in s.iter_mut().zip(&ds) {
+            *si += dt * dsi;
+        }
+    }
+}

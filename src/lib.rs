@@ -1,0 +1,36 @@
+//! # cardiomech
+//!
+//! Cardiac electromechanics on a periodic 2D tissue: Aliev–Panfilov excitation with a
+//! stretch-activated current, diffusing in the deformed configuration, coupled to an
+//! active-strain hyperelastic tissue solved quasi-statically, and the correlation
+//! analysis that classifies spiral waves as stable, unstable or vanishing
+//! (Nobile et al., "Spiral waves on a contractile tissue"; see `docs/`).
+//!
+//! ## Architecture
+//!
+//! | module | concept |
+//! |---|---|
+//! | [`grid`] | periodic grids and the field layout |
+//! | [`fd`] | finite-difference operators (gradient, divergence, `Div(K Grad v)`) |
+//! | [`ionic`] | the [`ionic::IonicModel`] trait and the Aliev–Panfilov model |
+//! | [`electrics`] | the tissue stepper, spiral initiation, observables |
+//! | [`kinematics`] | `F = Fe Fo`, activation laws |
+//! | [`constitutive`] | strain energies and the active-strain composition |
+//! | [`mechanics`] | the periodic quasi-static solver |
+//! | [`io`] | NPY, checkpoints, pictures |
+//!
+//! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
+#![warn(missing_docs)]
+
+pub mod constitutive;
+pub mod electrics;
+pub mod error;
+pub mod fd;
+pub mod grid;
+pub mod io;
+pub mod ionic;
+pub mod kinematics;
+pub mod mechanics;
+
+pub use error::{Error, Result};
+pub use grid::Grid;

@@ -1,0 +1,1 @@
+//! Quasi-static mechanics of the periodic tissue: assembly and Newton solver.
