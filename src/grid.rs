@@ -18,12 +18,45 @@ use serde::{Deserialize, Serialize};
 use crate::error::{ensure_finite, ensure_positive, Error, Result};
 
 /// A uniform periodic 2D grid.
+///
+/// Deserialisation goes through [`Grid::try_new`], so a configuration file cannot
+/// produce an invalid grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GridSpec", into = "GridSpec")]
 pub struct Grid {
     nx: usize,
     ny: usize,
     h: f64,
     origin: [f64; 2],
+}
+
+/// The serde mirror of [`Grid`] (the `[grid]` table of a configuration).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridSpec {
+    nx: usize,
+    ny: usize,
+    h: f64,
+    origin: [f64; 2],
+}
+
+impl TryFrom<GridSpec> for Grid {
+    type Error = Error;
+
+    fn try_from(s: GridSpec) -> Result<Self> {
+        Grid::try_new(s.nx, s.ny, s.h, s.origin)
+    }
+}
+
+impl From<Grid> for GridSpec {
+    fn from(g: Grid) -> Self {
+        GridSpec {
+            nx: g.nx,
+            ny: g.ny,
+            h: g.h,
+            origin: g.origin,
+        }
+    }
 }
 
 impl Grid {
@@ -241,6 +274,15 @@ mod tests {
         assert_eq!(g.coords(2, 3), [0.0, 3.5]);
         assert_eq!(g.neighbours_x(0), (4, 1));
         assert_eq!(g.neighbours_y(3), (2, 0));
+    }
+
+    #[test]
+    fn deserialisation_validates() {
+        let g: Grid = toml::from_str("nx = 8\nny = 6\nh = 2.0\norigin = [0.0, -6.0]").unwrap();
+        assert_eq!(g, Grid::try_new(8, 6, 2.0, [0.0, -6.0]).unwrap());
+        let bad: std::result::Result<Grid, _> =
+            toml::from_str("nx = 2\nny = 6\nh = 2.0\norigin = [0.0, 0.0]");
+        assert!(bad.unwrap_err().to_string().contains("too small"));
     }
 
     #[test]
