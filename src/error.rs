@@ -73,6 +73,21 @@ pub enum Error {
         /// Flat index of the first offending entry.
         index: usize,
     },
+    /// A tensor field (e.g. a diffusion tensor) is not symmetric positive semi-definite,
+    /// or not finite, somewhere.
+    #[error("{what} is not a finite positive semi-definite tensor at flat index {index}: (xx, yy, xy) = ({xx}, {yy}, {xy})")]
+    NotPositiveSemiDefinite {
+        /// Which tensor field.
+        what: &'static str,
+        /// Flat index (layout of [`crate::grid`]) of the first offending entry.
+        index: usize,
+        /// Its `xx` component.
+        xx: f64,
+        /// Its `yy` component.
+        yy: f64,
+        /// Its `xy` component.
+        xy: f64,
+    },
     /// The ionic model does not implement the requested integration scheme.
     #[error("ionic model `{model}` does not support the {scheme} scheme")]
     UnsupportedScheme {

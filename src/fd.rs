@@ -1,13 +1,17 @@
 //! Finite-difference operators on a periodic [`Grid`].
 //!
-//! All operators are centred and second order. The diffusion operators implement
-//! [`DiffusionOperator`], the conservative discretisation of `Div(K Grad v)` used by the
-//! electrical stepper (SPEC §3: conservative, symmetric negative semi-definite, second
-//! order, and equal to the 5-point anisotropic Laplacian when `K = diag(Dxx, Dyy)`).
+//! All operators are centred and second order:
+//! - [`gradient`] and [`divergence`]: centred differences `(f_{i+1} - f_{i-1}) / (2h)`;
+//! - [`DiffusionOperator`]: the conservative discretisation of `Div(K Grad v)` used by the
+//!   electrical stepper (SPEC §3: conservative, symmetric negative semi-definite, second
+//!   order, and equal to the 5-point anisotropic Laplacian when `K = diag(Dxx, Dyy)`),
+//!   with two implementations: [`ConstantDiagonal`] (rigid tissue, paper eq. (9) with
+//!   `F = I`) and [`TensorDiffusion`] (a spatially varying symmetric tensor, the
+//!   pulled-back conductivity `J F^-1 D F^-T` of paper eq. (29)).
 //!
-//! See `docs/discretisation.md` for the stencils.
+//! See `docs/discretisation.md` for the stencils and the proofs.
 
-use crate::error::{ensure_positive, Result};
+use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 
 /// A linear operator `v -> Div(K Grad v)` on a periodic grid, applied one row at a time
@@ -102,5 +106,431 @@ impl DiffusionOperator for ConstantDiagonal {
     fn spectral_radius_bound(&self) -> f64 {
         let (cx, cy) = self.weights();
         4.0 * (cx + cy)
+    }
+}
+
+/// Centred periodic gradient: `gx_ij = (v_{i+1,j} - v_{i-1,j}) / (2h)`,
+/// `gy_ij = (v_{i,j+1} - v_{i,j-1}) / (2h)`; second order, exact for constants.
+///
+/// # Errors
+/// [`Error::ShapeMismatch`] if a field does not have one value per node of `grid`.
+pub fn gradient(grid: &Grid, v: &[f64], gx: &mut [f64], gy: &mut [f64]) -> Result<()> {
+    grid.check_len("gradient input", v)?;
+    grid.check_len("gradient x output", gx)?;
+    grid.check_len("gradient y output", gy)?;
+    centred_x(grid, v, gx, |o, d| *o = d);
+    centred_y(grid, v, gy, |o, d| *o = d);
+    Ok(())
+}
+
+/// Centred periodic divergence of the vector field `(fx, fy)`:
+/// `(fx_{i+1,j} - fx_{i-1,j}) / (2h) + (fy_{i,j+1} - fy_{i,j-1}) / (2h)`; second order.
+/// It is minus the transpose of [`gradient`], so it sums to zero on the periodic grid.
+///
+/// # Errors
+/// [`Error::ShapeMismatch`] if a field does not have one value per node of `grid`.
+pub fn divergence(grid: &Grid, fx: &[f64], fy: &[f64], out: &mut [f64]) -> Result<()> {
+    grid.check_len("divergence x input", fx)?;
+    grid.check_len("divergence y input", fy)?;
+    grid.check_len("divergence output", out)?;
+    centred_x(grid, fx, out, |o, d| *o = d);
+    centred_y(grid, fy, out, |o, d| *o += d);
+    Ok(())
+}
+
+/// Stores `(f_{i+1,j} - f_{i-1,j}) / (2h)` into `out` through `store`.
+fn centred_x(grid: &Grid, f: &[f64], out: &mut [f64], store: impl Fn(&mut f64, f64)) {
+    let nx = grid.nx();
+    let s = 0.5 / grid.h();
+    for (row, out) in f.chunks_exact(nx).zip(out.chunks_exact_mut(nx)) {
+        store(&mut out[0], s * (row[1] - row[nx - 1]));
+        store(&mut out[nx - 1], s * (row[0] - row[nx - 2]));
+        for ((o, e), w) in out[1..nx - 1].iter_mut().zip(&row[2..]).zip(&row[..nx - 2]) {
+            store(o, s * (e - w));
+        }
+    }
+}
+
+/// Stores `(f_{i,j+1} - f_{i,j-1}) / (2h)` into `out` through `store`.
+fn centred_y(grid: &Grid, f: &[f64], out: &mut [f64], store: impl Fn(&mut f64, f64)) {
+    let nx = grid.nx();
+    let s = 0.5 / grid.h();
+    for (j, out) in out.chunks_exact_mut(nx).enumerate() {
+        let (jm, jp) = grid.neighbours_y(j);
+        let below = &f[jm * nx..(jm + 1) * nx];
+        let above = &f[jp * nx..(jp + 1) * nx];
+        for ((o, a), b) in out.iter_mut().zip(above).zip(below) {
+            store(o, s * (a - b));
+        }
+    }
+}
+
+/// A symmetric 2x2 tensor `[[xx, xy], [xy, yy]]` (a diffusion tensor, length^2 / time).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SymmetricTensor {
+    /// `K_xx`.
+    pub xx: f64,
+    /// `K_yy`.
+    pub yy: f64,
+    /// `K_xy = K_yx`.
+    pub xy: f64,
+}
+
+impl SymmetricTensor {
+    /// Relative tolerance on `det K >= 0` that absorbs round-off in a rank-deficient tensor.
+    const DET_TOLERANCE: f64 = 1e-12;
+
+    /// The diagonal tensor `diag(xx, yy)`.
+    pub fn diagonal(xx: f64, yy: f64) -> Self {
+        Self { xx, yy, xy: 0.0 }
+    }
+
+    /// Whether the tensor is finite and positive semi-definite (`xx, yy >= 0` and
+    /// `xx yy - xy^2 >= -1e-12 (xx + yy)^2`).
+    pub fn is_finite_psd(&self) -> bool {
+        let finite = self.xx.is_finite() && self.yy.is_finite() && self.xy.is_finite();
+        let trace = self.xx + self.yy;
+        finite
+            && self.xx >= 0.0
+            && self.yy >= 0.0
+            && self.xx * self.yy - self.xy * self.xy >= -Self::DET_TOLERANCE * trace * trace
+    }
+
+    /// Mean of four tensors (the corner value of four nodal tensors).
+    #[inline]
+    fn mean4(a: Self, b: Self, c: Self, d: Self) -> Self {
+        Self {
+            xx: 0.25 * (a.xx + b.xx + c.xx + d.xx),
+            yy: 0.25 * (a.yy + b.yy + c.yy + d.yy),
+            xy: 0.25 * (a.xy + b.xy + c.xy + d.xy),
+        }
+    }
+}
+
+/// `Div(K Grad v)` for a spatially varying symmetric positive semi-definite tensor field
+/// `K(X)`: the conservative 9-point stencil of the pulled-back conductivity (paper
+/// eq. (29), `K = J F^-1 D F^-T`).
+///
+/// # Construction
+///
+/// `K` lives on the dual grid: the corner `c = (i + 1/2, j + 1/2)` is stored at the flat
+/// index of node `(i, j)`. The operator is `L = -(1/2) grad_v Q` of the discrete energy
+///
+/// `Q(v) = sum_xfaces Kxx_f (dx v)^2 + sum_yfaces Kyy_f (dy v)^2 + sum_c 2 Kxy_c gx_c gy_c`
+///
+/// (the quadrature weight `h^2` of the energy cancels against the nodal mass `h^2`),
+/// where a face coefficient is the mean of the two corners at its ends, `dx v`, `dy v` the
+/// one-sided differences across a face, and `gx_c, gy_c` the corner gradient from the
+/// four surrounding nodes. Writing `gx_c gy_c = (p^2 - m^2) / (4 h^2)` with `p`, `m` the
+/// differences along the two diagonals of the cell, `L v` is a sum over the 8 edges of a
+/// node, `L v_n = sum_e w_e (v_e - v_n)`, with weights
+///
+/// - east/west `Kxx_face / h^2`, north/south `Kyy_face / h^2`,
+/// - north-east/south-west `+Kxy_c / (2 h^2)`, north-west/south-east `-Kxy_c / (2 h^2)`.
+///
+/// Hence `L` is symmetric, annihilates constants and sums to zero (conservation), and for
+/// constant `K = diag(dxx, dyy)` it is exactly the 5-point stencil of [`ConstantDiagonal`].
+/// Its expansion is `Div(K Grad v) + O(h^2)` for smooth `K` and `v`.
+///
+/// # Negative semi-definiteness
+///
+/// `<v, L v> = -Q(v)`. Give half of each face term to each of its two corners; with `a, b`
+/// the two X-differences of a cell (bottom and top edge), the X-part of `Q` is
+/// `sum_c Kxx_c (a^2 + b^2) / (2 h^2) >= sum_c Kxx_c gx_c^2` because
+/// `gx_c = (a + b) / (2h)` and `(a + b)^2 <= 2 (a^2 + b^2)` (Cauchy–Schwarz), if
+/// `Kxx_c >= 0`; the same holds along Y. So `Q(v) >= sum_c g_c^T K_c g_c >= 0` when every
+/// corner tensor is positive semi-definite, which the constructors check.
+///
+/// # Storage and cost
+///
+/// Three arrays of edge weights (X faces, Y faces, corners), refilled in place by
+/// [`TensorDiffusion::update_from_nodal`] / [`TensorDiffusion::update_from_corners`]
+/// without allocation. [`DiffusionOperator::apply_row`] reads three field rows and five
+/// weight rows and is branch-free in the interior of the row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TensorDiffusion {
+    grid: Grid,
+    /// `Kxx` at the X face `(i + 1/2, j)` over `h^2`, at index `(i, j)`.
+    x_face: Vec<f64>,
+    /// `Kyy` at the Y face `(i, j + 1/2)` over `h^2`, at index `(i, j)`.
+    y_face: Vec<f64>,
+    /// `Kxy` at the corner `(i + 1/2, j + 1/2)` over `2 h^2`, at index `(i, j)`.
+    corner: Vec<f64>,
+    /// Gershgorin bound of the spectral radius.
+    radius: f64,
+}
+
+impl TensorDiffusion {
+    /// The operator for corner values of `K` (corner `(i + 1/2, j + 1/2)` at the flat
+    /// index of node `(i, j)`), in length^2 / time.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if a field does not have one value per node;
+    /// [`Error::NotPositiveSemiDefinite`] if a corner tensor is not finite and PSD.
+    pub fn from_corners(grid: Grid, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<Self> {
+        let mut op = Self::zero(grid);
+        op.update_from_corners(kxx, kyy, kxy)?;
+        Ok(op)
+    }
+
+    /// The operator for nodal values of `K`; a corner takes the mean of its four nodes
+    /// (second order, and PSD nodes give PSD corners).
+    ///
+    /// # Errors
+    /// As [`TensorDiffusion::from_corners`], for the corner means.
+    pub fn from_nodal(grid: Grid, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<Self> {
+        let mut op = Self::zero(grid);
+        op.update_from_nodal(kxx, kyy, kxy)?;
+        Ok(op)
+    }
+
+    /// The operator for a tensor `k` constant in space.
+    ///
+    /// # Errors
+    /// [`Error::NotPositiveSemiDefinite`] if `k` is not finite and PSD.
+    pub fn uniform(grid: Grid, k: SymmetricTensor) -> Result<Self> {
+        let mut op = Self::zero(grid);
+        op.refill(|_, _| k)?;
+        Ok(op)
+    }
+
+    /// Refills the operator in place from corner values (no allocation). On error the
+    /// operator is left unchanged.
+    ///
+    /// # Errors
+    /// As [`TensorDiffusion::from_corners`].
+    pub fn update_from_corners(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
+        self.check_lengths(kxx, kyy, kxy)?;
+        let g = self.grid;
+        self.refill(|i, j| {
+            let c = g.idx(i, j);
+            SymmetricTensor {
+                xx: kxx[c],
+                yy: kyy[c],
+                xy: kxy[c],
+            }
+        })
+    }
+
+    /// Refills the operator in place from nodal values (no allocation); a corner takes
+    /// the mean of its four nodes. On error the operator is left unchanged.
+    ///
+    /// # Errors
+    /// As [`TensorDiffusion::from_nodal`].
+    pub fn update_from_nodal(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
+        self.check_lengths(kxx, kyy, kxy)?;
+        let g = self.grid;
+        let node = |n: usize| SymmetricTensor {
+            xx: kxx[n],
+            yy: kyy[n],
+            xy: kxy[n],
+        };
+        self.refill(|i, j| {
+            let ip = g.neighbours_x(i).1;
+            let jp = g.neighbours_y(j).1;
+            SymmetricTensor::mean4(
+                node(g.idx(i, j)),
+                node(g.idx(ip, j)),
+                node(g.idx(i, jp)),
+                node(g.idx(ip, jp)),
+            )
+        })
+    }
+
+    /// An operator with all weights zero (to be refilled).
+    fn zero(grid: Grid) -> Self {
+        Self {
+            grid,
+            x_face: grid.zeros(),
+            y_face: grid.zeros(),
+            corner: grid.zeros(),
+            radius: 0.0,
+        }
+    }
+
+    fn check_lengths(&self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
+        self.grid.check_len("diffusion tensor Kxx", kxx)?;
+        self.grid.check_len("diffusion tensor Kyy", kyy)?;
+        self.grid.check_len("diffusion tensor Kxy", kxy)
+    }
+
+    /// Validates every corner tensor given by `corner(i, j)`, then overwrites the weights.
+    fn refill(&mut self, corner: impl Fn(usize, usize) -> SymmetricTensor) -> Result<()> {
+        let g = self.grid;
+        for j in 0..g.ny() {
+            for i in 0..g.nx() {
+                let k = corner(i, j);
+                if !k.is_finite_psd() {
+                    return Err(Error::NotPositiveSemiDefinite {
+                        what: "diffusion tensor (corner value)",
+                        index: g.idx(i, j),
+                        xx: k.xx,
+                        yy: k.yy,
+                        xy: k.xy,
+                    });
+                }
+            }
+        }
+        let inv_h2 = 1.0 / g.cell_area();
+        for j in 0..g.ny() {
+            let jm = g.neighbours_y(j).0;
+            for i in 0..g.nx() {
+                let im = g.neighbours_x(i).0;
+                let here = corner(i, j);
+                let n = g.idx(i, j);
+                self.x_face[n] = 0.5 * (here.xx + corner(i, jm).xx) * inv_h2;
+                self.y_face[n] = 0.5 * (here.yy + corner(im, j).yy) * inv_h2;
+                self.corner[n] = 0.5 * here.xy * inv_h2;
+            }
+        }
+        self.radius = self.gershgorin();
+        Ok(())
+    }
+
+    /// Weights of the 8 edges of node `(i, j)`, in the order of [`stencil`]
+    /// (E, W, N, S, NE, SW, NW, SE).
+    fn edge_weights(&self, i: usize, j: usize) -> [f64; 8] {
+        let g = &self.grid;
+        let im = g.neighbours_x(i).0;
+        let jm = g.neighbours_y(j).0;
+        [
+            self.x_face[g.idx(i, j)],
+            self.x_face[g.idx(im, j)],
+            self.y_face[g.idx(i, j)],
+            self.y_face[g.idx(i, jm)],
+            self.corner[g.idx(i, j)],
+            self.corner[g.idx(im, jm)],
+            -self.corner[g.idx(im, j)],
+            -self.corner[g.idx(i, jm)],
+        ]
+    }
+
+    /// `max_n (|L_nn| + sum_m |L_nm|)`.
+    fn gershgorin(&self) -> f64 {
+        let g = &self.grid;
+        let mut radius = 0.0_f64;
+        for j in 0..g.ny() {
+            for i in 0..g.nx() {
+                let w = self.edge_weights(i, j);
+                let diagonal: f64 = w.iter().sum();
+                let off: f64 = w.iter().map(|x| x.abs()).sum();
+                radius = radius.max(diagonal.abs() + off);
+            }
+        }
+        radius
+    }
+}
+
+/// `sum_e w_e (v_e - c)` over the 8 edges of a node (E, W, N, S, NE, SW, NW, SE).
+#[inline(always)]
+fn stencil(c: f64, v: [f64; 8], w: [f64; 8]) -> f64 {
+    let mut acc = w[0] * (v[0] - c);
+    for k in 1..8 {
+        acc += w[k] * (v[k] - c);
+    }
+    acc
+}
+
+impl DiffusionOperator for TensorDiffusion {
+    fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    fn apply_row(&self, v: &[f64], j: usize, out: &mut [f64]) {
+        let nx = self.grid.nx();
+        let (jm, jp) = self.grid.neighbours_y(j);
+        let rows = Rows {
+            below: &v[jm * nx..(jm + 1) * nx],
+            here: &v[j * nx..(j + 1) * nx],
+            above: &v[jp * nx..(jp + 1) * nx],
+            x_face: &self.x_face[j * nx..(j + 1) * nx],
+            y_face: &self.y_face[j * nx..(j + 1) * nx],
+            y_face_below: &self.y_face[jm * nx..(jm + 1) * nx],
+            corner: &self.corner[j * nx..(j + 1) * nx],
+            corner_below: &self.corner[jm * nx..(jm + 1) * nx],
+        };
+        let out = &mut out[..nx];
+        out[0] = rows.node(nx - 1, 0, 1);
+        out[nx - 1] = rows.node(nx - 2, nx - 1, 0);
+        tensor_interior(&rows, &mut out[1..nx - 1]);
+    }
+
+    fn spectral_radius_bound(&self) -> f64 {
+        self.radius
+    }
+}
+
+/// The field and weight rows that [`TensorDiffusion::apply_row`] reads for row `j`.
+struct Rows<'a> {
+    below: &'a [f64],
+    here: &'a [f64],
+    above: &'a [f64],
+    x_face: &'a [f64],
+    y_face: &'a [f64],
+    y_face_below: &'a [f64],
+    corner: &'a [f64],
+    corner_below: &'a [f64],
+}
+
+impl Rows<'_> {
+    /// `(L v)` at column `i` with periodic neighbours `im`, `ip`.
+    #[inline(always)]
+    fn node(&self, im: usize, i: usize, ip: usize) -> f64 {
+        stencil(
+            self.here[i],
+            [
+                self.here[ip],
+                self.here[im],
+                self.above[i],
+                self.below[i],
+                self.above[ip],
+                self.below[im],
+                self.above[im],
+                self.below[ip],
+            ],
+            [
+                self.x_face[i],
+                self.x_face[im],
+                self.y_face[i],
+                self.y_face_below[i],
+                self.corner[i],
+                self.corner_below[im],
+                -self.corner[im],
+                -self.corner_below[i],
+            ],
+        )
+    }
+}
+
+/// `f[start..start + n]`.
+#[inline(always)]
+fn shifted(f: &[f64], start: usize, n: usize) -> &[f64] {
+    &f[start..start + n]
+}
+
+/// `(L v)` at columns `1..nx-1` of a row into `out` (length `nx - 2`): the same
+/// arithmetic as [`Rows::node`], on equal-length shifted slices so that the loop has no
+/// bounds checks and vectorises; compiled for the SIMD extensions found at run time.
+#[multiversion::multiversion(targets = "simd")]
+fn tensor_interior<'a>(rows: &Rows<'a>, out: &mut [f64]) {
+    let n = out.len();
+    let centre = |f| shifted(f, 1, n);
+    let east = |f| shifted(f, 2, n);
+    let west = |f| shifted(f, 0, n);
+    let (c, e, w) = (centre(rows.here), east(rows.here), west(rows.here));
+    let (no, ne, nw) = (centre(rows.above), east(rows.above), west(rows.above));
+    let (so, se, sw) = (centre(rows.below), east(rows.below), west(rows.below));
+    let (wx_e, wx_w) = (centre(rows.x_face), west(rows.x_face));
+    let (wy_n, wy_s) = (centre(rows.y_face), centre(rows.y_face_below));
+    let (wd_ne, wd_nw) = (centre(rows.corner), west(rows.corner));
+    let (wd_sw, wd_se) = (west(rows.corner_below), centre(rows.corner_below));
+    for k in 0..n {
+        out[k] = stencil(
+            c[k],
+            [e[k], w[k], no[k], so[k], ne[k], sw[k], nw[k], se[k]],
+            [
+                wx_e[k], wx_w[k], wy_n[k], wy_s[k], wd_ne[k], wd_sw[k], -wd_nw[k], -wd_se[k],
+            ],
+        );
     }
 }
