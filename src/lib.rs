@@ -22,6 +22,7 @@
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
 #![warn(missing_docs)]
 
+pub mod conduction;
 pub mod constitutive;
 pub mod electrics;
 pub mod error;
@@ -31,6 +32,7 @@ pub mod io;
 pub mod ionic;
 pub mod kinematics;
 pub mod mechanics;
+pub mod transfer;
 
 pub use error::{Error, Result};
 pub use grid::Grid;

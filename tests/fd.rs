@@ -7,8 +7,7 @@ mod fd_support;
 use std::f64::consts::PI;
 
 use cardiomech::fd::{
-    divergence, gradient, ConstantDiagonal, DiffusionOperator, SymmetricTensor,
-    TensorDiffusion,
+    divergence, gradient, ConstantDiagonal, DiffusionOperator, SymmetricTensor, TensorDiffusion,
 };
 use cardiomech::{Error, Grid};
 use fd_support::{max_abs_diff, report, XorShift};
@@ -81,7 +80,10 @@ fn symmetric_negative_semi_definite() {
             let v = rng.field(grid.len());
             let (lu, lv) = (apply(&op, &u), apply(&op, &v));
             let (a, b) = (dot(&u, &lv), dot(&lu, &v));
-            assert!((a - b).abs() <= 1e-13 * (a.abs() + b.abs()).max(1.0), "{a} vs {b}");
+            assert!(
+                (a - b).abs() <= 1e-13 * (a.abs() + b.abs()).max(1.0),
+                "{a} vs {b}"
+            );
             assert!(dot(&v, &lv) <= 0.0);
         }
     }
@@ -109,7 +111,9 @@ fn is_minus_the_gradient_of_the_discrete_energy() {
         let mut b = 0.0;
         for j in 0..grid.ny() {
             for i in 0..grid.nx() {
-                let at = |f: &[f64], di: isize, dj: isize| f[grid.wrap(i as isize + di, j as isize + dj)];
+                let at = |f: &[f64], di: isize, dj: isize| {
+                    f[grid.wrap(i as isize + di, j as isize + dj)]
+                };
                 let c = grid.idx(i, j);
                 // X face (i+1/2, j): corners (i, j) and (i, j-1)
                 let kx = 0.5 * (kxx[c] + at(&kxx, 0, -1));
@@ -134,7 +138,10 @@ fn is_minus_the_gradient_of_the_discrete_energy() {
         let v = rng.field(grid.len());
         let lhs = dot(&u, &apply(&op, &v));
         let rhs = -bilinear(&u, &v);
-        assert!((lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0), "{lhs} vs {rhs}");
+        assert!(
+            (lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0),
+            "{lhs} vs {rhs}"
+        );
         assert!(bilinear(&v, &v) >= 0.0);
     }
 }
@@ -179,7 +186,10 @@ fn gershgorin_bounds_the_spectrum() {
     for op in random_operators(&mut rng, grid) {
         let estimate = power_iteration(&op, &mut rng);
         let bound = op.spectral_radius_bound();
-        assert!(estimate > 0.0 && estimate <= bound * (1.0 + 1e-12), "{estimate} > {bound}");
+        assert!(
+            estimate > 0.0 && estimate <= bound * (1.0 + 1e-12),
+            "{estimate} > {bound}"
+        );
         assert!((op.stable_dt() - 2.0 / bound).abs() < 1e-15);
     }
 }
@@ -208,7 +218,15 @@ fn rejects_bad_tensors_and_keeps_the_old_operator() {
         Err(Error::ShapeMismatch { .. })
     ));
     assert_eq!(op, before);
-    assert!(TensorDiffusion::uniform(grid, SymmetricTensor { xx: 1.0, yy: 1.0, xy: 2.0 }).is_err());
+    assert!(TensorDiffusion::uniform(
+        grid,
+        SymmetricTensor {
+            xx: 1.0,
+            yy: 1.0,
+            xy: 2.0
+        }
+    )
+    .is_err());
 }
 
 // ---------------------------------------------------------------------------------------
@@ -227,7 +245,14 @@ fn v_exact(x: f64, y: f64) -> [f64; 6] {
     let (a, b) = (2.0 * PI / LX, 4.0 * PI / LY);
     let (sa, ca) = (a * x).sin_cos();
     let (sb, cb) = (b * y).sin_cos();
-    [sa * cb, a * ca * cb, -b * sa * sb, -a * a * sa * cb, -b * b * sa * cb, -a * b * ca * sb]
+    [
+        sa * cb,
+        a * ca * cb,
+        -b * sa * sb,
+        -a * a * sa * cb,
+        -b * b * sa * cb,
+        -a * b * ca * sb,
+    ]
 }
 
 /// A smooth SPD tensor field with off-diagonal terms: `(K, dKxx/dx, dKxy/dx, dKxy/dy,
@@ -253,7 +278,13 @@ fn div_k_grad_v(x: f64, y: f64) -> f64 {
     let [_, vx, vy, vxx, vyy, vxy] = v_exact(x, y);
     let (k, [kxx_x, kxy_x, kxy_y, kyy_y]) = k_exact(x, y);
     // d/dx (Kxx vx + Kxy vy) + d/dy (Kxy vx + Kyy vy)
-    kxx_x * vx + k.xx * vxx + kxy_x * vy + k.xy * vxy + kxy_y * vx + k.xy * vxy + kyy_y * vy
+    kxx_x * vx
+        + k.xx * vxx
+        + kxy_x * vy
+        + k.xy * vxy
+        + kxy_y * vx
+        + k.xy * vxy
+        + kyy_y * vy
         + k.yy * vyy
 }
 
@@ -262,7 +293,8 @@ fn tensor_convergence(corner_sampled: bool) -> f64 {
     for m in REFINEMENTS {
         let g = manufactured_grid(m);
         let shift = if corner_sampled { 0.5 * g.h() } else { 0.0 };
-        let comp = |c: fn(&SymmetricTensor) -> f64| g.sample(|x, y| c(&k_exact(x + shift, y + shift).0));
+        let comp =
+            |c: fn(&SymmetricTensor) -> f64| g.sample(|x, y| c(&k_exact(x + shift, y + shift).0));
         let (kxx, kyy, kxy) = (comp(|k| k.xx), comp(|k| k.yy), comp(|k| k.xy));
         let op = if corner_sampled {
             TensorDiffusion::from_corners(g, &kxx, &kyy, &kxy)
@@ -274,7 +306,11 @@ fn tensor_convergence(corner_sampled: bool) -> f64 {
         hs.push(g.h());
         errs.push(max_abs_diff(&lv, &g.sample(div_k_grad_v)));
     }
-    let what = if corner_sampled { "Div(K Grad v), K at corners" } else { "Div(K Grad v), K at nodes" };
+    let what = if corner_sampled {
+        "Div(K Grad v), K at corners"
+    } else {
+        "Div(K Grad v), K at nodes"
+    };
     report(what, &hs, &errs)
 }
 

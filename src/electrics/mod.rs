@@ -1,1 +1,3 @@
 //! The tissue stepper, spiral-initiation protocols and electrical observables.
+
+pub mod observables;

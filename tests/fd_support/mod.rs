@@ -45,7 +45,10 @@ pub fn fitted_order(h: &[f64], err: &[f64]) -> f64 {
 
 /// Largest absolute entry of `a - b`.
 pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Prints a convergence table and returns the fitted order.

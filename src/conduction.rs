@@ -1,0 +1,317 @@
+//! Conduction in the deformed tissue: the diffusion tensor pulled back to the reference
+//! configuration (SPEC §1, paper eq. (29)),
+//!
+//! `K = J F^-1 D F^-T`,
+//!
+//! where `D` is the conductivity in the spatial frame (length^2 / time). Two choices of
+//! `D` ([`Conductivity`]):
+//! - [`Conductivity::Fixed`]: `D = diag(dxx, dyy)` fixed in space, the paper's default;
+//! - [`Conductivity::FibreAligned`]: `D(F) = d_t I + (d_f - d_t) (F n ⊗ F n) / |F n|^2`,
+//!   the conduction follows the fibres `n(X)` ([`FibreField`]) as they deform.
+//!
+//! With `adj F = J F^-1` the pull-back is `K = adj(F) D adj(F)^T / J`, one formula for
+//! both; for the fibre-aligned tensor it simplifies to
+//! `K = d_t J C^-1 + (d_f - d_t) J (n ⊗ n) / Ic` with `C = F^T F`, `Ic = |F n|^2`. `K` is
+//! symmetric positive definite whenever `D` is and `J > 0`.
+//!
+//! [`DeformedConduction`] fills a [`TensorDiffusion`] from the nodal deformation
+//! prolonged by [`crate::transfer::Transfer`], in place and without allocating.
+
+use serde::{Deserialize, Serialize};
+
+use crate::constitutive::{Mat2, Vec2};
+use crate::error::{ensure_positive, Error, Result};
+use crate::fd::{SymmetricTensor, TensorDiffusion};
+use crate::grid::Grid;
+use crate::transfer::Deformation;
+
+/// The conductivity `D` of the spatial frame (length^2 / time).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Conductivity {
+    /// `D = diag(dxx, dyy)`, fixed in space (the paper; `dxx = 2`, `dyy = 1`).
+    Fixed {
+        /// Conductivity along X.
+        dxx: f64,
+        /// Conductivity along Y.
+        dyy: f64,
+    },
+    /// `D(F) = d_t I + (d_f - d_t) (F n ⊗ F n) / |F n|^2`: along the deformed fibre
+    /// `F n`, `d_f`; across it, `d_t`.
+    FibreAligned {
+        /// Conductivity along the fibre, `d_f`.
+        fibre: f64,
+        /// Conductivity across the fibre, `d_t`.
+        transverse: f64,
+    },
+}
+
+impl Default for Conductivity {
+    /// The paper's `D = diag(2, 1)`.
+    fn default() -> Self {
+        Conductivity::Fixed { dxx: 2.0, dyy: 1.0 }
+    }
+}
+
+impl Conductivity {
+    /// Checks that the conductivities are finite and positive.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the offending conductivity.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            Conductivity::Fixed { dxx, dyy } => {
+                ensure_positive("dxx", dxx)?;
+                ensure_positive("dyy", dyy)?;
+            }
+            Conductivity::FibreAligned { fibre, transverse } => {
+                ensure_positive("fibre conductivity", fibre)?;
+                ensure_positive("transverse conductivity", transverse)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The spatial conductivity `D` at deformation `f` with reference fibre `n` (unit).
+    pub fn spatial(&self, f: &Mat2, n: &Vec2) -> SymmetricTensor {
+        match *self {
+            Conductivity::Fixed { dxx, dyy } => SymmetricTensor::diagonal(dxx, dyy),
+            Conductivity::FibreAligned { fibre, transverse } => {
+                let m = f * n;
+                let s = (fibre - transverse) / m.norm_squared();
+                SymmetricTensor {
+                    xx: transverse + s * m.x * m.x,
+                    yy: transverse + s * m.y * m.y,
+                    xy: s * m.x * m.y,
+                }
+            }
+        }
+    }
+
+    /// The reference-configuration tensor `K = J F^-1 D F^-T = adj(F) D adj(F)^T / J`
+    /// (paper eq. (29)) for `J = det F > 0`.
+    pub fn pulled_back(&self, f: &Mat2, n: &Vec2) -> SymmetricTensor {
+        pull_back(f, &self.spatial(f, n))
+    }
+}
+
+/// `adj(F) D adj(F)^T / det F` for a symmetric `D`.
+fn pull_back(f: &Mat2, d: &SymmetricTensor) -> SymmetricTensor {
+    let jac = f.determinant();
+    // rows of adj(F) = J F^-1 = [[F22, -F12], [-F21, F11]]
+    let (a, b) = (f[(1, 1)], -f[(0, 1)]);
+    let (c, e) = (-f[(1, 0)], f[(0, 0)]);
+    let quad =
+        |p: f64, q: f64, r: f64, s: f64| p * r * d.xx + (p * s + q * r) * d.xy + q * s * d.yy;
+    SymmetricTensor {
+        xx: quad(a, b, a, b) / jac,
+        yy: quad(c, e, c, e) / jac,
+        xy: quad(a, b, c, e) / jac,
+    }
+}
+
+/// A unit fibre direction `n(X)` on a grid: uniform (the paper's `(1, 0)`, the default)
+/// or one vector per node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FibreField {
+    directions: Directions,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Directions {
+    Uniform(Vec2),
+    Nodal(Vec<Vec2>),
+}
+
+impl Default for FibreField {
+    /// Uniform fibres along X, `n = (1, 0)` (the paper).
+    fn default() -> Self {
+        Self {
+            directions: Directions::Uniform(Vec2::new(1.0, 0.0)),
+        }
+    }
+}
+
+impl FibreField {
+    /// Uniform fibres along `n` (normalised here).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `n` is zero or not finite.
+    pub fn uniform(n: Vec2) -> Result<Self> {
+        Ok(Self {
+            directions: Directions::Uniform(unit(n)?),
+        })
+    }
+
+    /// Fibres at angle `theta(X, Y)` (radians, from the X axis) at every node of `grid`:
+    /// `n = (cos theta, sin theta)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if an angle is not finite.
+    pub fn from_angle(grid: &Grid, theta: impl Fn(f64, f64) -> f64) -> Result<Self> {
+        let angles = grid.sample(theta);
+        let directions = angles
+            .iter()
+            .map(|&t| unit(Vec2::new(t.cos(), t.sin())))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            directions: Directions::Nodal(directions),
+        })
+    }
+
+    /// One direction per node (layout of [`crate::grid`]), normalised here.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if there is not one direction per node of `grid`;
+    /// [`Error::InvalidParameter`] if one is zero or not finite.
+    pub fn from_nodal(grid: &Grid, directions: &[Vec2]) -> Result<Self> {
+        if directions.len() != grid.len() {
+            return Err(Error::ShapeMismatch {
+                what: "fibre field",
+                expected: format!("{} directions", grid.len()),
+                found: format!("{} directions", directions.len()),
+            });
+        }
+        let directions = directions.iter().map(|&n| unit(n)).collect::<Result<_>>()?;
+        Ok(Self {
+            directions: Directions::Nodal(directions),
+        })
+    }
+
+    /// The unit fibre direction at flat index `idx`.
+    #[inline]
+    pub fn at(&self, idx: usize) -> Vec2 {
+        match &self.directions {
+            Directions::Uniform(n) => *n,
+            Directions::Nodal(n) => n[idx],
+        }
+    }
+
+    /// Checks that the field can be used on `grid` (a nodal field must have one direction
+    /// per node).
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] otherwise.
+    pub fn check_grid(&self, grid: &Grid) -> Result<()> {
+        match &self.directions {
+            Directions::Uniform(_) => Ok(()),
+            Directions::Nodal(n) if n.len() == grid.len() => Ok(()),
+            Directions::Nodal(n) => Err(Error::ShapeMismatch {
+                what: "fibre field",
+                expected: format!("{} directions", grid.len()),
+                found: format!("{} directions", n.len()),
+            }),
+        }
+    }
+}
+
+fn unit(n: Vec2) -> Result<Vec2> {
+    let norm = n.norm();
+    ensure_positive("fibre direction length", norm)?;
+    Ok(n / norm)
+}
+
+/// Fills a [`TensorDiffusion`] with `K = J F^-1 D F^-T` from a nodal [`Deformation`]
+/// (plan once: owns the nodal scratch; [`DeformedConduction::fill`] does not allocate).
+#[derive(Clone, Debug)]
+pub struct DeformedConduction {
+    grid: Grid,
+    conductivity: Conductivity,
+    fibres: FibreField,
+    kxx: Vec<f64>,
+    kyy: Vec<f64>,
+    kxy: Vec<f64>,
+}
+
+impl DeformedConduction {
+    /// A filler for fields on `grid` (the electrical grid).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a bad conductivity; [`Error::ShapeMismatch`] if
+    /// the fibre field does not fit `grid`.
+    pub fn try_new(grid: Grid, conductivity: Conductivity, fibres: FibreField) -> Result<Self> {
+        conductivity.validate()?;
+        fibres.check_grid(&grid)?;
+        Ok(Self {
+            grid,
+            conductivity,
+            fibres,
+            kxx: grid.zeros(),
+            kyy: grid.zeros(),
+            kxy: grid.zeros(),
+        })
+    }
+
+    /// The conductivity model.
+    pub fn conductivity(&self) -> &Conductivity {
+        &self.conductivity
+    }
+
+    /// The fibre field.
+    pub fn fibres(&self) -> &FibreField {
+        &self.fibres
+    }
+
+    /// The operator of the undeformed tissue (`F = I`, `K = D(I)`).
+    ///
+    /// # Errors
+    /// None in practice (the conductivity was validated); kept for a uniform API.
+    pub fn rigid_operator(&mut self) -> Result<TensorDiffusion> {
+        self.operator(&Deformation::identity(self.grid))
+    }
+
+    /// A new operator for `deformation` (allocates; see [`DeformedConduction::fill`]).
+    ///
+    /// # Errors
+    /// As [`DeformedConduction::fill`].
+    pub fn operator(&mut self, deformation: &Deformation) -> Result<TensorDiffusion> {
+        self.nodal_tensors(deformation)?;
+        TensorDiffusion::from_nodal(self.grid, &self.kxx, &self.kyy, &self.kxy)
+    }
+
+    /// Refills `op` in place with the pulled-back tensor of `deformation` (nodal `K`,
+    /// corner means; no allocation).
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `deformation` or `op` is on another grid;
+    /// [`Error::InvalidParameter`] if `J <= 0` or `F` is not finite at some node.
+    pub fn fill(&mut self, deformation: &Deformation, op: &mut TensorDiffusion) -> Result<()> {
+        use crate::fd::DiffusionOperator;
+        self.check_same_grid("diffusion operator", op.grid())?;
+        self.nodal_tensors(deformation)?;
+        op.update_from_nodal(&self.kxx, &self.kyy, &self.kxy)
+    }
+
+    fn check_same_grid(&self, what: &'static str, grid: &Grid) -> Result<()> {
+        if *grid == self.grid {
+            Ok(())
+        } else {
+            Err(Error::ShapeMismatch {
+                what,
+                expected: format!("{:?}", self.grid),
+                found: format!("{grid:?}"),
+            })
+        }
+    }
+
+    /// Writes the nodal `K` into the scratch arrays.
+    fn nodal_tensors(&mut self, deformation: &Deformation) -> Result<()> {
+        self.check_same_grid("deformation", deformation.grid())?;
+        for idx in 0..self.grid.len() {
+            let f = deformation.at(idx);
+            let jac = f.determinant();
+            if !(jac > 0.0 && jac.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    name: "J = det F (prolonged deformation)",
+                    value: jac,
+                    reason: "must be finite and > 0 at every electrical node",
+                });
+            }
+            let k = self.conductivity.pulled_back(&f, &self.fibres.at(idx));
+            self.kxx[idx] = k.xx;
+            self.kyy[idx] = k.yy;
+            self.kxy[idx] = k.xy;
+        }
+        Ok(())
+    }
+}

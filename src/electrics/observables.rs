@@ -1,0 +1,330 @@
+//! Measurements of excitation waves from fields and probes (SPEC §4–§5: the rigid spiral's
+//! period and wavelengths, spiral tips, activation times).
+//!
+//! All crossings are of the level `v = 0.5` by default (half the action-potential
+//! amplitude of Aliev–Panfilov), upward, located by linear interpolation between samples:
+//!
+//! - [`UpstrokeDetector`]: upstroke times of a probe time series and the **period**, the
+//!   mean interval between consecutive upstrokes;
+//! - [`wavelengths`]: the mean distance between successive upward crossings along every
+//!   row (**wavelength along X**) and every column (**along Y**), periodic;
+//! - [`PhaseSingularities`]: spiral **tips** as phase singularities of the `(v, w)` map;
+//! - [`ActivationMap`]: the first **activation time** of every node, fed sample by sample.
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::grid::Grid;
+
+/// The default crossing level, `v = 0.5`.
+pub const DEFAULT_LEVEL: f64 = 0.5;
+
+/// Where in `[0, 1]` between two samples `a < level <= b` the level is crossed, if it is
+/// crossed upward.
+#[inline]
+fn upward_crossing(a: f64, b: f64, level: f64) -> Option<f64> {
+    (a < level && b >= level).then(|| (level - a) / (b - a))
+}
+
+/// Upstroke times (upward crossings of `level`, linearly interpolated) of one probe,
+/// fed sample by sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UpstrokeDetector {
+    level: f64,
+    last: Option<(f64, f64)>,
+    upstrokes: Vec<f64>,
+}
+
+impl UpstrokeDetector {
+    /// A detector of upward crossings of `level` (dimensionless potential).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `level` is not finite.
+    pub fn try_new(level: f64) -> Result<Self> {
+        ensure_finite("crossing level", level)?;
+        Ok(Self {
+            level,
+            last: None,
+            upstrokes: Vec::new(),
+        })
+    }
+
+    /// All upstrokes of the series `(times[k], values[k])`.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if the lengths differ; as [`UpstrokeDetector::push`].
+    pub fn from_series(level: f64, times: &[f64], values: &[f64]) -> Result<Self> {
+        if times.len() != values.len() {
+            return Err(Error::ShapeMismatch {
+                what: "probe series",
+                expected: format!("{} values (one per time)", times.len()),
+                found: format!("{} values", values.len()),
+            });
+        }
+        let mut detector = Self::try_new(level)?;
+        for (&t, &v) in times.iter().zip(values) {
+            detector.push(t, v)?;
+        }
+        Ok(detector)
+    }
+
+    /// Feeds the sample `v` at time `t`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `t` or `v` is not finite or `t` does not increase.
+    pub fn push(&mut self, t: f64, v: f64) -> Result<()> {
+        ensure_finite("probe time", t)?;
+        ensure_finite("probe value", v)?;
+        if let Some((t0, v0)) = self.last {
+            if t <= t0 {
+                return Err(Error::InvalidParameter {
+                    name: "probe time",
+                    value: t,
+                    reason: "must increase from sample to sample",
+                });
+            }
+            if let Some(s) = upward_crossing(v0, v, self.level) {
+                self.upstrokes.push(t0 + s * (t - t0));
+            }
+        }
+        self.last = Some((t, v));
+        Ok(())
+    }
+
+    /// The upstroke times so far.
+    pub fn upstrokes(&self) -> &[f64] {
+        &self.upstrokes
+    }
+
+    /// The mean interval between consecutive upstrokes, `(t_last - t_first) / (n - 1)`,
+    /// or `None` with fewer than two upstrokes.
+    pub fn period(&self) -> Option<f64> {
+        match self.upstrokes.as_slice() {
+            [first, .., last] => Some((last - first) / (self.upstrokes.len() - 1) as f64),
+            _ => None,
+        }
+    }
+}
+
+/// Wavelengths of a potential map along X and Y.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Wavelengths {
+    /// Mean distance between successive upward crossings along the rows (length units),
+    /// `None` if no row has two crossings.
+    pub x: Option<f64>,
+    /// The same along the columns.
+    pub y: Option<f64>,
+    /// Rows that contributed (at least two crossings).
+    pub rows: usize,
+    /// Columns that contributed.
+    pub columns: usize,
+}
+
+/// The wavelengths of the map `v` along X and Y: on every row (column) with at least two
+/// upward crossings of `level` (in the direction of increasing X (Y)), the intervals
+/// between successive crossings, taken periodically (the last crossing to the first plus
+/// one period); the mean over all intervals of all such rows (columns). Periodic
+/// intervals of a row add up to its period `nx h`, so the mean is the total length of the
+/// contributing rows over their number of crossings (the crossing positions drop out).
+/// A plane wave of wavelength `lambda` whose wave vector makes the angle `phi` with X
+/// gives `lambda / |cos phi|` along X.
+///
+/// # Errors
+/// [`Error::ShapeMismatch`] if `v` does not fit `grid`; [`Error::InvalidParameter`] if
+/// `level` is not finite.
+pub fn wavelengths(grid: &Grid, v: &[f64], level: f64) -> Result<Wavelengths> {
+    grid.check_len("potential map", v)?;
+    ensure_finite("crossing level", level)?;
+    let (nx, ny) = (grid.nx(), grid.ny());
+    let along = |lines: usize, len: usize, value: &dyn Fn(usize, usize) -> f64| {
+        let (mut crossings, mut used) = (0usize, 0usize);
+        for l in 0..lines {
+            let c = (0..len)
+                .filter(|&k| upward_crossing(value(l, k), value(l, (k + 1) % len), level).is_some())
+                .count();
+            if c >= 2 {
+                crossings += c;
+                used += 1;
+            }
+        }
+        let mean = (used > 0).then(|| (used * len) as f64 * grid.h() / crossings as f64);
+        (mean, used)
+    };
+    let (x, rows) = along(ny, nx, &|j, i| v[j * nx + i]);
+    let (y, columns) = along(nx, ny, &|i, j| v[j * nx + i]);
+    Ok(Wavelengths {
+        x,
+        y,
+        rows,
+        columns,
+    })
+}
+
+/// A phase singularity (spiral tip) of the `(v, w)` map.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Tip {
+    /// Position `[X, Y]`: the centre of the plaquette that carries the charge.
+    pub position: [f64; 2],
+    /// Topological charge: `+1` when the phase increases counter-clockwise around the tip
+    /// (X right, Y up), `-1` otherwise.
+    pub charge: i32,
+    /// Lower-left node `(i, j)` of the plaquette.
+    pub plaquette: (usize, usize),
+}
+
+/// Phase-singularity detection on the `(v, w)` map (plan once: owns the phase buffer).
+///
+/// The phase of a node is `theta = atan2(w - w*, v - v*)` around the reference point
+/// `(v*, w*)`, by default `(0.5, 0.5)`. The reference must lie inside the loop an action
+/// potential draws in the `(v, w)` plane, so that `theta` turns once per beat: for
+/// Aliev–Panfilov (`k = 8`, `a = 0.15`) the loop runs along `w ~ 0` on the upstroke, up
+/// the right branch of the `v`-nullcline `w = k (v - a)(1 - v)` to its knee at
+/// `(0.575, 1.45)`, back to `v ~ 0` and down; `(0.5, 0.5)` is inside it (a test integrates
+/// an action potential and checks its winding number). The phase then increases in time,
+/// counter-clockwise in the `(v, w)` plane.
+///
+/// The charge of a plaquette `(i, j)-(i+1, j)-(i+1, j+1)-(i, j+1)` is the sum of the
+/// wrapped phase differences (in `(-pi, pi]`) along its edges, counter-clockwise, over
+/// `2 pi`; plaquettes across the periodic seams are included. On a torus the charges sum
+/// to zero, so spiral tips come in pairs.
+#[derive(Clone, Debug)]
+pub struct PhaseSingularities {
+    grid: Grid,
+    reference: [f64; 2],
+    phase: Vec<f64>,
+    tips: Vec<Tip>,
+}
+
+impl PhaseSingularities {
+    /// The default reference point `(v*, w*)`.
+    pub const DEFAULT_REFERENCE: [f64; 2] = [0.5, 0.5];
+
+    /// A detector for maps on `grid` with reference point `reference = [v*, w*]`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the reference is not finite.
+    pub fn try_new(grid: Grid, reference: [f64; 2]) -> Result<Self> {
+        ensure_finite("phase reference v*", reference[0])?;
+        ensure_finite("phase reference w*", reference[1])?;
+        Ok(Self {
+            grid,
+            reference,
+            phase: grid.zeros(),
+            tips: Vec::new(),
+        })
+    }
+
+    /// The tips of the map `(v, w)`, in the order of their plaquettes (row-major).
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if a map does not fit the grid; [`Error::NonFinite`] if a
+    /// value is not finite.
+    pub fn detect(&mut self, v: &[f64], w: &[f64]) -> Result<&[Tip]> {
+        self.grid.check_len("potential map v", v)?;
+        self.grid.check_len("recovery map w", w)?;
+        crate::grid::check_finite("potential map v", v)?;
+        crate::grid::check_finite("recovery map w", w)?;
+        let [vr, wr] = self.reference;
+        for ((p, &v), &w) in self.phase.iter_mut().zip(v).zip(w) {
+            *p = (w - wr).atan2(v - vr);
+        }
+        self.tips.clear();
+        let g = self.grid;
+        for j in 0..g.ny() {
+            let jp = g.neighbours_y(j).1;
+            for i in 0..g.nx() {
+                let ip = g.neighbours_x(i).1;
+                let corners = [g.idx(i, j), g.idx(ip, j), g.idx(ip, jp), g.idx(i, jp)];
+                let winding: f64 = (0..4)
+                    .map(|k| wrap_angle(self.phase[corners[(k + 1) % 4]] - self.phase[corners[k]]))
+                    .sum();
+                let charge = (winding / std::f64::consts::TAU).round() as i32;
+                if charge != 0 {
+                    let [x, y] = g.coords(i, j);
+                    self.tips.push(Tip {
+                        position: [x + 0.5 * g.h(), y + 0.5 * g.h()],
+                        charge,
+                        plaquette: (i, j),
+                    });
+                }
+            }
+        }
+        Ok(&self.tips)
+    }
+}
+
+/// `a` wrapped to `(-pi, pi]`.
+#[inline]
+fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let r = a - TAU * (a / TAU).round();
+    if r <= -PI {
+        r + TAU
+    } else {
+        r
+    }
+}
+
+/// The first activation time of every node: the first upward crossing of `level`,
+/// linearly interpolated in time, fed map by map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActivationMap {
+    grid: Grid,
+    level: f64,
+    last: Option<f64>,
+    previous: Vec<f64>,
+    times: Vec<Option<f64>>,
+}
+
+impl ActivationMap {
+    /// An empty map for fields on `grid`, crossings of `level`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `level` is not finite.
+    pub fn try_new(grid: Grid, level: f64) -> Result<Self> {
+        ensure_finite("crossing level", level)?;
+        Ok(Self {
+            grid,
+            level,
+            last: None,
+            previous: grid.zeros(),
+            times: vec![None; grid.len()],
+        })
+    }
+
+    /// Feeds the potential map `v` at time `t` (no allocation).
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `v` does not fit the grid; [`Error::InvalidParameter`]
+    /// if `t` is not finite or does not increase.
+    pub fn record(&mut self, t: f64, v: &[f64]) -> Result<()> {
+        self.grid.check_len("potential map", v)?;
+        ensure_finite("sample time", t)?;
+        if let Some(t0) = self.last {
+            if t <= t0 {
+                return Err(Error::InvalidParameter {
+                    name: "sample time",
+                    value: t,
+                    reason: "must increase from sample to sample",
+                });
+            }
+            let level = self.level;
+            for ((time, &a), &b) in self.times.iter_mut().zip(&self.previous).zip(v) {
+                if time.is_none() {
+                    *time = upward_crossing(a, b, level).map(|s| t0 + s * (t - t0));
+                }
+            }
+        }
+        self.previous.copy_from_slice(v);
+        self.last = Some(t);
+        Ok(())
+    }
+
+    /// The first activation time of every node (`None`: not activated yet).
+    pub fn times(&self) -> &[Option<f64>] {
+        &self.times
+    }
+
+    /// The fraction of nodes activated so far.
+    pub fn activated_fraction(&self) -> f64 {
+        self.times.iter().filter(|t| t.is_some()).count() as f64 / self.times.len() as f64
+    }
+}
