@@ -23,6 +23,19 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{ensure_positive, Error, Result};
+
+pub mod aliev_panfilov;
+pub mod appendix_a;
+pub mod cell;
+
+pub use aliev_panfilov::AlievPanfilov;
+
+/// Largest `|v|` or `|state|` a run accepts: the potential of the normalised models
+/// lives in about `[-0.3, 1.2]`, so a value beyond `1e3` (or a NaN) means the
+/// integration diverged. Steppers report it as [`Error::BlowUp`].
+pub const BLOW_UP_BOUND: f64 = 1e3;
+
 /// Time-integration scheme for the reaction step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -74,6 +87,22 @@ pub trait IonicModel: Send + Sync {
     /// construction. The default supports [`Scheme::ExplicitEuler`] only.
     fn supports(&self, scheme: Scheme) -> bool {
         scheme == Scheme::ExplicitEuler
+    }
+
+    /// Checks, once before a run, that `scheme` with time step `dt` is admissible: the
+    /// model supports the scheme and `dt` is finite and positive. Models add their own
+    /// conditions (e.g. a positive denominator of a semi-implicit step).
+    ///
+    /// # Errors
+    /// [`Error::UnsupportedScheme`] or [`Error::InvalidParameter`].
+    fn check_step(&self, scheme: Scheme, dt: f64) -> Result<()> {
+        if !self.supports(scheme) {
+            return Err(Error::UnsupportedScheme {
+                model: self.name().to_string(),
+                scheme: scheme.to_string(),
+            });
+        }
+        ensure_positive("dt", dt).map(|_| ())
     }
 
     /// Advances a batch of cells by `dt`: reads `v` and `source` (length `n`), updates

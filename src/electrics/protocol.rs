@@ -1,0 +1,302 @@
+//! Spiral-initiation protocols (SPEC §4) and the rigid pre-run.
+//!
+//! Both protocols start from rest and lay down, on the rigid tissue, an excited segment
+//! (`v = 1`) of length 80 along X and thickness 4 along Y, and an adjacent refractory
+//! segment (`w = w_r`) of length 80 and thickness 3 overlapping it by one row (paper
+//! §4.3). Regions are half-open coordinate boxes `x_min <= X < x_max`,
+//! `y_min <= Y < y_max` (nodes `X_i = x0 + i h`, `Y_j = y0 + j h`), so on the paper grid
+//! the excited segment `[-40, 40) x [0, 4)` is 80 x 4 nodes and the refractory one
+//! `[-40, 40) x [-2, 1)` is 80 x 3 nodes sharing the row `Y = 0`.
+//!
+//! * [`Protocol::Literal`]: exactly that. In this model the refractory backing decays
+//!   in a few time units (`dw/dt = -(eps + mu1 w / mu2) w` at `v = 0`), the wave closes
+//!   into a ring and the ring annihilates on the torus: no spiral (SPEC §4, §7).
+//! * [`Protocol::BrokenWave`] (default): the same start, then at `t = 30` every node
+//!   outside the keep box (`X < -40`, `X >= 40` or `Y < 2`) is reset to rest
+//!   (`v = w = 0`). The two free ends of the remaining wave curl into a counter-rotating
+//!   spiral pair, which persists.
+//!
+//! The refractory variable is the model's state named `w`; models without one are
+//! rejected with [`Error::Config`].
+
+use serde::{Deserialize, Serialize};
+
+use super::tissue::{NoSource, TissueState, TissueStepper};
+use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
+use crate::fd::{ConstantDiagonal, DiffusionOperator};
+use crate::grid::Grid;
+use crate::ionic::{AlievPanfilov, IonicModel, Scheme};
+
+/// A half-open box `[x[0], x[1]) x [y[0], y[1])` in material coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// `[x_min, x_max)`.
+    pub x: [f64; 2],
+    /// `[y_min, y_max)`.
+    pub y: [f64; 2],
+}
+
+impl Region {
+    /// Whether the point `(x, y)` lies in the box.
+    pub fn contains(&self, [x, y]: [f64; 2]) -> bool {
+        self.x[0] <= x && x < self.x[1] && self.y[0] <= y && y < self.y[1]
+    }
+
+    fn validate(&self) -> Result<()> {
+        for &c in self.x.iter().chain(&self.y) {
+            if c.is_nan() {
+                return Err(Error::Config("protocol region bound is NaN".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The excited and refractory segments shared by both protocols.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Segments {
+    /// Where `v = 1` is set.
+    pub excited: Region,
+    /// Where `w = w_r` is set (after the excited segment, so the overlap gets both).
+    pub refractory: Region,
+    /// Recovery value of the refractory segment.
+    pub w_r: f64,
+}
+
+impl Default for Segments {
+    /// The paper's segments on the paper grid (80 x 4 excited, 80 x 3 refractory,
+    /// one row of overlap), `w_r = 1`.
+    fn default() -> Self {
+        Self {
+            excited: Region {
+                x: [-40.0, 40.0],
+                y: [0.0, 4.0],
+            },
+            refractory: Region {
+                x: [-40.0, 40.0],
+                y: [-2.0, 1.0],
+            },
+            w_r: 1.0,
+        }
+    }
+}
+
+/// The paper's literal initial condition (no intervention).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Literal {
+    /// The segments (TOML: a `segments` sub-table).
+    pub segments: Segments,
+}
+
+/// The default broken-wave protocol of SPEC §4.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BrokenWave {
+    /// The segments (TOML: a `segments` sub-table).
+    pub segments: Segments,
+    /// Time of the break (rounded to a whole number of steps).
+    pub break_time: f64,
+    /// At the break, nodes with `keep_x[0] <= X < keep_x[1]` and `Y >= keep_y_min` keep
+    /// their state; all others are reset to rest.
+    pub keep_x: [f64; 2],
+    /// See `keep_x`.
+    pub keep_y_min: f64,
+}
+
+impl Default for BrokenWave {
+    fn default() -> Self {
+        Self {
+            segments: Segments::default(),
+            break_time: 30.0,
+            keep_x: [-40.0, 40.0],
+            keep_y_min: 2.0,
+        }
+    }
+}
+
+/// A spiral-initiation protocol (TOML: `kind = "broken-wave"` or `kind = "literal"`
+/// plus the fields of the variant).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Protocol {
+    /// The default: break the wave at `break_time` ([`BrokenWave`]).
+    BrokenWave(BrokenWave),
+    /// The paper's literal segments ([`Literal`]).
+    Literal(Literal),
+}
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Protocol::BrokenWave(BrokenWave::default())
+    }
+}
+
+fn recovery_index<M: IonicModel + ?Sized>(model: &M) -> Result<usize> {
+    model.state_names().iter().position(|&n| n == "w").ok_or_else(|| {
+        Error::Config(format!(
+            "spiral protocols set the recovery variable `w`, which model `{}` does not have",
+            model.name()
+        ))
+    })
+}
+
+impl Segments {
+    fn validate(&self) -> Result<()> {
+        self.excited.validate()?;
+        self.refractory.validate()?;
+        ensure_finite("w_r", self.w_r).map(|_| ())
+    }
+
+    /// Resting tissue with the excited and refractory segments laid down, `t = 0`.
+    fn initial_state<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M) -> Result<TissueState> {
+        self.validate()?;
+        let w = recovery_index(model)?;
+        let ns = model.n_states();
+        let mut state = TissueState::resting(grid, model);
+        for (c, v) in state.v_mut().iter_mut().enumerate() {
+            let (i, j) = grid.ij(c);
+            if self.excited.contains(grid.coords(i, j)) {
+                *v = 1.0;
+            }
+        }
+        for (c, s) in state.states_mut().chunks_exact_mut(ns).enumerate() {
+            let (i, j) = grid.ij(c);
+            if self.refractory.contains(grid.coords(i, j)) {
+                s[w] = self.w_r;
+            }
+        }
+        Ok(state)
+    }
+}
+
+impl BrokenWave {
+    /// Resets every node outside the keep box to the model's resting state.
+    pub fn apply_break<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M, state: &mut TissueState) {
+        let (v_rest, s_rest) = model.resting_state();
+        let ns = model.n_states();
+        let keep = |[x, y]: [f64; 2]| self.keep_x[0] <= x && x < self.keep_x[1] && y >= self.keep_y_min;
+        for c in 0..grid.len() {
+            let (i, j) = grid.ij(c);
+            if !keep(grid.coords(i, j)) {
+                state.v_mut()[c] = v_rest;
+                state.states_mut()[c * ns..(c + 1) * ns].copy_from_slice(&s_rest);
+            }
+        }
+    }
+}
+
+impl Protocol {
+    /// The initial state (before any intervention) on `grid`.
+    ///
+    /// # Errors
+    /// [`Error::Config`] if a region bound is NaN or the model has no state `w`;
+    /// [`Error::InvalidParameter`] if `w_r` is not finite.
+    pub fn initial_state<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M) -> Result<TissueState> {
+        self.segments().initial_state(grid, model)
+    }
+
+    /// The segments of either variant.
+    pub fn segments(&self) -> &Segments {
+        match self {
+            Protocol::BrokenWave(b) => &b.segments,
+            Protocol::Literal(l) => &l.segments,
+        }
+    }
+
+    /// Runs the protocol on `stepper` from its initial state to `t_end` (rounded to a
+    /// whole number of steps) and returns the state.
+    ///
+    /// # Errors
+    /// Those of [`Protocol::initial_state`] and of the stepper;
+    /// [`Error::InvalidParameter`] for a negative or non-finite `t_end` or break time.
+    pub fn run<M: IonicModel, D: DiffusionOperator>(
+        &self,
+        stepper: &mut TissueStepper<M, D>,
+        t_end: f64,
+    ) -> Result<TissueState> {
+        ensure_non_negative("t_end", t_end)?;
+        let grid = *stepper.grid();
+        let mut state = self.initial_state(&grid, stepper.model())?;
+        let n_total = steps_to(t_end, stepper.dt());
+        let break_at = match self {
+            Protocol::BrokenWave(b) => {
+                ensure_non_negative("break_time", b.break_time)?;
+                Some((b, steps_to(b.break_time, stepper.dt()))).filter(|&(_, n)| n <= n_total)
+            }
+            Protocol::Literal(_) => None,
+        };
+        let n_before = break_at.map_or(n_total, |(_, n)| n);
+        stepper.run(&mut state, n_before, &NoSource)?;
+        if let Some((b, _)) = break_at {
+            b.apply_break(&grid, stepper.model(), &mut state);
+        }
+        stepper.run(&mut state, n_total - n_before, &NoSource)?;
+        Ok(state)
+    }
+}
+
+/// Whole steps of length `dt` closest to `t`.
+fn steps_to(t: f64, dt: f64) -> usize {
+    (t / dt).round() as usize
+}
+
+/// The rigid pre-run of SPEC §4: Aliev–Panfilov on a rigid grid with constant diagonal
+/// conductivity, a protocol, run to `t_end`. Defaults are the paper's (SPEC §2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Prerun {
+    /// The electrical grid.
+    pub grid: Grid,
+    /// The ionic model.
+    pub model: AlievPanfilov,
+    /// Conductivities `[Dxx, Dyy]` (length^2 / time).
+    pub conductivity: [f64; 2],
+    /// Electrical time step.
+    pub dt: f64,
+    /// Reaction scheme.
+    pub scheme: Scheme,
+    /// Spiral-initiation protocol.
+    pub protocol: Protocol,
+    /// End of the pre-run.
+    pub t_end: f64,
+}
+
+impl Default for Prerun {
+    fn default() -> Self {
+        Self {
+            grid: Grid::paper_electrical(),
+            model: AlievPanfilov::default(),
+            conductivity: [2.0, 1.0],
+            dt: 0.02,
+            scheme: Scheme::SemiImplicit,
+            protocol: Protocol::default(),
+            t_end: 600.0,
+        }
+    }
+}
+
+impl Prerun {
+    /// The stepper this pre-run uses.
+    ///
+    /// # Errors
+    /// Those of [`ConstantDiagonal::try_new`] and [`TissueStepper::try_new`] (and a
+    /// grid check, since a deserialized grid is not validated by serde).
+    pub fn stepper(&self) -> Result<TissueStepper<AlievPanfilov, ConstantDiagonal>> {
+        let g = &self.grid;
+        let grid = Grid::try_new(g.nx(), g.ny(), g.h(), g.origin())?;
+        let [dxx, dyy] = self.conductivity;
+        let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?;
+        TissueStepper::try_new(self.model, diffusion, self.scheme, self.dt)
+    }
+
+    /// Runs the pre-run and returns the state at `t_end`.
+    ///
+    /// # Errors
+    /// Those of [`Prerun::stepper`] and [`Protocol::run`].
+    pub fn run(&self) -> Result<TissueState> {
+        self.protocol.run(&mut self.stepper()?, self.t_end)
+    }
+}

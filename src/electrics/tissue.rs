@@ -1,0 +1,471 @@
+//! The electrical tissue stepper: monodomain reaction–diffusion on a periodic grid.
+//!
+//! One step advances `dv/dt = L v + f_v(v, s) + source`, `ds/dt = g(v, s)` from `t` to
+//! `t + dt`, with `L` a [`DiffusionOperator`] applied explicitly to the old `v` (paper
+//! eq. (29): `Div_d(J F^-1 D F^-T Grad_d v^n)`), the reaction advanced by the
+//! [`IonicModel`]'s batched [`IonicModel::step`] with the chosen [`Scheme`], and a
+//! per-cell [`Source`] (stretch-activated current, stimuli) evaluated at the old `v`.
+//!
+//! # Parallel design
+//!
+//! The grid is cut into bands of whole rows; rayon hands the bands to its threads. For
+//! each row of a band the stepper writes `L v` of that row into a one-row scratch
+//! buffer owned by the band, adds the source, and calls the model's batched kernel on
+//! the row, which reads the old `v` (shared, read-only) and writes the new `v` into a
+//! second buffer and the states in place. Every cell's new value is a function of old
+//! values only, computed by the same instructions whatever thread runs it, so the
+//! result is bitwise independent of the thread count and of the band size. Bands are
+//! at least [`MIN_BAND_CELLS`] cells so that rayon's per-task cost (about a
+//! microsecond) stays small against the work of a band, even at 200 x 200 where a whole
+//! step is a few tens of microseconds. All buffers are allocated at construction; a step
+//! allocates nothing.
+//!
+//! # Blow-up detection
+//!
+//! After the kernel has written a row (still in L1 cache) the stepper checks that every
+//! new value is within [`BLOW_UP_BOUND`] (a NaN fails the check), and returns
+//! [`Error::BlowUp`] with the time of the step and the node of the first offending value
+//! (smallest flat index, so the report is deterministic too).
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::fd::DiffusionOperator;
+use crate::grid::{check_finite, Grid};
+use crate::ionic::{IonicModel, Scheme, BLOW_UP_BOUND};
+
+/// Fewest cells per rayon task (see the module docs).
+pub const MIN_BAND_CELLS: usize = 4096;
+
+/// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step.
+///
+/// Implementations must be pure functions of their inputs (and of `self`) so that the
+/// stepper's results stay independent of the thread count.
+pub trait Source: Sync {
+    /// Adds the source of row `j` at time `t` to `out` (length `nx`), given the row's
+    /// current potential `v_row` (length `nx`).
+    fn add_row(&self, t: f64, j: usize, v_row: &[f64], out: &mut [f64]);
+}
+
+/// The source that adds nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoSource;
+
+impl Source for NoSource {
+    #[inline]
+    fn add_row(&self, _t: f64, _j: usize, _v_row: &[f64], _out: &mut [f64]) {}
+}
+
+/// The electrical state of a tissue: time, potential, and the ionic model's other state
+/// variables in the cell-major layout of [`crate::ionic`] (state `s` of node `c` at
+/// `states[c * n_states + s]`; nodes in the layout of [`crate::grid`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TissueState {
+    t: f64,
+    v: Vec<f64>,
+    states: Vec<f64>,
+    n_states: usize,
+}
+
+impl TissueState {
+    /// Every node at the model's resting state, `t = 0`.
+    pub fn resting<M: IonicModel + ?Sized>(grid: &Grid, model: &M) -> Self {
+        let (v_rest, s_rest) = model.resting_state();
+        Self {
+            t: 0.0,
+            v: vec![v_rest; grid.len()],
+            states: s_rest.repeat(grid.len()),
+            n_states: model.n_states(),
+        }
+    }
+
+    /// A state from given fields.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `v` does not have one value per node or `states` not
+    /// `n_states()` per node; [`Error::NonFinite`] if any value or `t` is not finite.
+    pub fn from_fields<M: IonicModel + ?Sized>(
+        grid: &Grid,
+        model: &M,
+        t: f64,
+        v: Vec<f64>,
+        states: Vec<f64>,
+    ) -> Result<Self> {
+        grid.check_len("v", &v)?;
+        let ns = model.n_states();
+        if states.len() != grid.len() * ns {
+            return Err(Error::ShapeMismatch {
+                what: "ionic states",
+                expected: format!("{} values ({} per node)", grid.len() * ns, ns),
+                found: format!("{} values", states.len()),
+            });
+        }
+        check_finite("t", std::slice::from_ref(&t))?;
+        check_finite("v", &v)?;
+        check_finite("ionic states", &states)?;
+        Ok(Self {
+            t,
+            v,
+            states,
+            n_states: ns,
+        })
+    }
+
+    /// Simulation time.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// Sets the simulation time.
+    pub fn set_t(&mut self, t: f64) {
+        self.t = t;
+    }
+
+    /// The potential field.
+    pub fn v(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// The potential field, mutable (for stimuli and protocol interventions).
+    pub fn v_mut(&mut self) -> &mut [f64] {
+        &mut self.v
+    }
+
+    /// All other state variables, cell-major.
+    pub fn states(&self) -> &[f64] {
+        &self.states
+    }
+
+    /// All other state variables, cell-major, mutable.
+    pub fn states_mut(&mut self) -> &mut [f64] {
+        &mut self.states
+    }
+
+    /// Number of state variables per node besides `v`.
+    pub fn n_states(&self) -> usize {
+        self.n_states
+    }
+
+    /// State variable `s` as a field (copied out of the cell-major storage).
+    ///
+    /// # Panics
+    /// If `s >= n_states()`.
+    pub fn state_field(&self, s: usize) -> Vec<f64> {
+        assert!(s < self.n_states, "state index {s} out of range");
+        self.states
+            .iter()
+            .skip(s)
+            .step_by(self.n_states)
+            .copied()
+            .collect()
+    }
+
+    /// Mutable access to state variable `s` of every node, in node order.
+    ///
+    /// # Panics
+    /// If `s >= n_states()`.
+    pub fn state_iter_mut(&mut self, s: usize) -> impl Iterator<Item = &mut f64> + '_ {
+        assert!(s < self.n_states, "state index {s} out of range");
+        self.states.iter_mut().skip(s).step_by(self.n_states)
+    }
+
+    /// Consumes the state into `(t, v, states)`.
+    pub fn into_parts(self) -> (f64, Vec<f64>, Vec<f64>) {
+        (self.t, self.v, self.states)
+    }
+}
+
+/// Explicit-diffusion, batched-reaction stepper on a periodic grid.
+///
+/// Generic over the ionic model `M` and the diffusion operator `D`; the operator can be
+/// replaced between steps ([`TissueStepper::set_diffusion`],
+/// [`TissueStepper::update_diffusion`]), which is how the coupled stepper brings in the
+/// deformed configuration's conductivity every mechanics interval.
+#[derive(Debug)]
+pub struct TissueStepper<M, D> {
+    model: M,
+    diffusion: D,
+    scheme: Scheme,
+    dt: f64,
+    band_rows: usize,
+    v_next: Vec<f64>,
+    row_scratch: Vec<f64>,
+}
+
+/// A non-finite or exploding value found in a band: flat node index, field, value.
+struct Offender {
+    index: usize,
+    field: &'static str,
+    value: f64,
+}
+
+impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
+    /// A stepper advancing `model` with `scheme` and time step `dt` under `diffusion`.
+    ///
+    /// # Errors
+    /// [`Error::UnsupportedScheme`] if the model does not implement `scheme`;
+    /// [`Error::InvalidParameter`] if `dt` is not finite and positive (or the model
+    /// rejects it); [`Error::UnstableTimeStep`] if `dt > diffusion.stable_dt()`.
+    pub fn try_new(model: M, diffusion: D, scheme: Scheme, dt: f64) -> Result<Self> {
+        model.check_step(scheme, dt)?;
+        check_stability(&diffusion, dt)?;
+        let grid = *diffusion.grid();
+        let band_rows = MIN_BAND_CELLS.div_ceil(grid.nx()).min(grid.ny());
+        let n_bands = grid.ny().div_ceil(band_rows);
+        Ok(Self {
+            model,
+            diffusion,
+            scheme,
+            dt,
+            band_rows,
+            v_next: grid.zeros(),
+            row_scratch: vec![0.0; n_bands * grid.nx()],
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        self.diffusion.grid()
+    }
+
+    /// The ionic model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The diffusion operator.
+    pub fn diffusion(&self) -> &D {
+        &self.diffusion
+    }
+
+    /// The reaction scheme.
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
+    }
+
+    /// The time step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The resting state of the model on the stepper's grid.
+    pub fn resting_state(&self) -> TissueState {
+        TissueState::resting(self.grid(), &self.model)
+    }
+
+    /// Replaces the diffusion operator.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if the new operator is on a grid of another size;
+    /// [`Error::UnstableTimeStep`] if `dt` exceeds its stability limit. The stepper is
+    /// unchanged on error.
+    pub fn set_diffusion(&mut self, diffusion: D) -> Result<()> {
+        check_same_grid(self.grid(), diffusion.grid())?;
+        check_stability(&diffusion, self.dt)?;
+        self.diffusion = diffusion;
+        Ok(())
+    }
+
+    /// Updates the diffusion operator in place (e.g. refills a tensor field without
+    /// reallocating), then re-checks it.
+    ///
+    /// # Errors
+    /// As [`TissueStepper::set_diffusion`]; on error the updated operator is kept, and
+    /// further steps return the same error until a valid operator is set.
+    pub fn update_diffusion(&mut self, update: impl FnOnce(&mut D)) -> Result<()> {
+        let grid = *self.grid();
+        update(&mut self.diffusion);
+        check_same_grid(&grid, self.diffusion.grid())?;
+        check_stability(&self.diffusion, self.dt)
+    }
+
+    /// One step without sources.
+    ///
+    /// # Errors
+    /// As [`TissueStepper::step_with`].
+    pub fn step(&mut self, state: &mut TissueState) -> Result<()> {
+        self.step_with(state, &NoSource)
+    }
+
+    /// Advances `state` by `n` steps with `source`.
+    ///
+    /// # Errors
+    /// As [`TissueStepper::step_with`]; the run stops at the first error.
+    pub fn run<S: Source + ?Sized>(&mut self, state: &mut TissueState, n: usize, source: &S) -> Result<()> {
+        (0..n).try_for_each(|_| self.step_with(state, source))
+    }
+
+    /// One step from `state.t` to `state.t + dt` with the per-cell `source`.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `state` does not belong to this grid and model;
+    /// [`Error::UnstableTimeStep`] if an operator set by
+    /// [`TissueStepper::update_diffusion`] is unstable; [`Error::BlowUp`] naming the
+    /// new time and the first node (smallest flat index) whose `v` or state left
+    /// `[-BLOW_UP_BOUND, BLOW_UP_BOUND]` or became NaN. After a blow-up the state's
+    /// ionic variables are partly advanced and `v`, `t` are not: discard it.
+    pub fn step_with<S: Source + ?Sized>(&mut self, state: &mut TissueState, source: &S) -> Result<()> {
+        self.check_state(state)?;
+        check_stability(&self.diffusion, self.dt)?;
+        let grid = *self.grid();
+        let nx = grid.nx();
+        let ns = self.model.n_states();
+        let band = self.band_rows * nx;
+        let band_kernel = BandKernel {
+            model: &self.model,
+            diffusion: &self.diffusion,
+            source,
+            scheme: self.scheme,
+            dt: self.dt,
+            t: state.t,
+            v: &state.v,
+            nx,
+            ns,
+        };
+        let offender = self
+            .v_next
+            .par_chunks_mut(band)
+            .zip(state.states.par_chunks_mut(band * ns))
+            .zip(self.row_scratch.par_chunks_mut(nx))
+            .enumerate()
+            .filter_map(|(b, ((v_out, s_out), scratch))| {
+                band_kernel.advance(b * self.band_rows, v_out, s_out, scratch)
+            })
+            .min_by_key(|o| o.index);
+        if let Some(o) = offender {
+            let (i, j) = grid.ij(o.index);
+            return Err(Error::BlowUp {
+                field: o.field,
+                time: state.t + self.dt,
+                i,
+                j,
+                value: o.value,
+            });
+        }
+        std::mem::swap(&mut state.v, &mut self.v_next);
+        state.t += self.dt;
+        Ok(())
+    }
+
+    fn check_state(&self, state: &TissueState) -> Result<()> {
+        let grid = self.grid();
+        grid.check_len("v", &state.v)?;
+        let ns = self.model.n_states();
+        if state.n_states != ns || state.states.len() != grid.len() * ns {
+            return Err(Error::ShapeMismatch {
+                what: "ionic states",
+                expected: format!("{} values ({} per node)", grid.len() * ns, ns),
+                found: format!("{} values ({} per node)", state.states.len(), state.n_states),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Everything one band of rows needs, shared read-only by all bands of a step.
+struct BandKernel<'a, M: ?Sized, D: ?Sized, S: ?Sized> {
+    model: &'a M,
+    diffusion: &'a D,
+    source: &'a S,
+    scheme: Scheme,
+    dt: f64,
+    t: f64,
+    v: &'a [f64],
+    nx: usize,
+    ns: usize,
+}
+
+impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, D, S> {
+    /// Advances the rows `j0..` of one band; returns the first offending value.
+    fn advance(&self, j0: usize, v_out: &mut [f64], s_out: &mut [f64], scratch: &mut [f64]) -> Option<Offender> {
+        let nx = self.nx;
+        for (r, (v_row_new, s_row)) in v_out
+            .chunks_exact_mut(nx)
+            .zip(s_out.chunks_exact_mut(nx * self.ns))
+            .enumerate()
+        {
+            let j = j0 + r;
+            let v_row = &self.v[j * nx..(j + 1) * nx];
+            self.diffusion.apply_row(self.v, j, scratch);
+            self.source.add_row(self.t, j, v_row, scratch);
+            self.model
+                .step(self.scheme, self.dt, v_row, scratch, s_row, v_row_new);
+            if !(all_bounded(v_row_new) && all_bounded(s_row)) {
+                return self.locate(j, v_row_new, s_row);
+            }
+        }
+        None
+    }
+
+    /// The first out-of-bounds value of row `j` (a cold path).
+    fn locate(&self, j: usize, v_row: &[f64], s_row: &[f64]) -> Option<Offender> {
+        let bad = |x: &f64| !(x.abs() <= BLOW_UP_BOUND);
+        let in_v = v_row.iter().position(bad).map(|i| (i, "v", v_row[i]));
+        let in_s = s_row
+            .iter()
+            .position(bad)
+            .map(|k| (k / self.ns, self.model.state_names()[k % self.ns], s_row[k]));
+        let (i, field, value) = in_v.into_iter().chain(in_s).min_by_key(|c| c.0)?;
+        Some(Offender {
+            index: j * self.nx + i,
+            field,
+            value,
+        })
+    }
+}
+
+/// Whether every value satisfies `|x| <= BLOW_UP_BOUND` (false for NaN). Branch-free,
+/// autovectorised.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn all_bounded(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, x| ok & (x.abs() <= BLOW_UP_BOUND))
+}
+
+fn check_stability<D: DiffusionOperator + ?Sized>(diffusion: &D, dt: f64) -> Result<()> {
+    let limit = diffusion.stable_dt();
+    if dt <= limit {
+        Ok(())
+    } else {
+        Err(Error::UnstableTimeStep { dt, limit })
+    }
+}
+
+fn check_same_grid(old: &Grid, new: &Grid) -> Result<()> {
+    if (old.nx(), old.ny()) == (new.nx(), new.ny()) {
+        Ok(())
+    } else {
+        Err(Error::ShapeMismatch {
+            what: "diffusion operator grid",
+            expected: format!("{} x {}", old.ny(), old.nx()),
+            found: format!("{} x {}", new.ny(), new.nx()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fd::ConstantDiagonal;
+    use crate::ionic::AlievPanfilov;
+
+    #[test]
+    fn uniform_field_follows_the_single_cell() {
+        let grid = Grid::try_new(8, 6, 1.0, [0.0; 2]).unwrap();
+        let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+        let m = AlievPanfilov::default();
+        let mut st = TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.02).unwrap();
+        let mut s = TissueState::from_fields(&grid, &m, 0.0, vec![0.3; 48], vec![0.0; 48]).unwrap();
+        let (mut v, mut w) = (0.3, 0.0);
+        for _ in 0..500 {
+            st.step(&mut s).unwrap();
+            (v, w) = m.semi_implicit_cell(0.02, v, w, 0.0);
+        }
+        assert!(s.v().iter().all(|&x| (x - v).abs() < 1e-12));
+        assert!(s.states().iter().all(|&x| (x - w).abs() < 1e-12));
+        assert!((s.t() - 10.0).abs() < 1e-12);
+    }
+}
