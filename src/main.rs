@@ -13,11 +13,19 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Integrate a single Aliev-Panfilov cell (optionally stretched) and write its trace.
+    Cell(cli::cell::Args),
+    /// Time a rigid-tissue run from given NPY fields and write the final fields.
+    Rigid(cli::rigid::Args),
+}
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: cardiomech::Result<()> = match cli.command {};
+    let result: cardiomech::Result<()> = match cli.command {
+        Command::Cell(args) => cli::cell::run(args),
+        Command::Rigid(args) => cli::rigid::run(args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

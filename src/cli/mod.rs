@@ -1,1 +1,4 @@
 //! Subcommands of the `cardiomech` program, one module each.
+
+pub mod cell;
+pub mod rigid;

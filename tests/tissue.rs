@@ -1,0 +1,248 @@
+//! The tissue stepper: thread-count independence, error reporting, subnormal flushing,
+//! the spiral protocols.
+
+use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Region, Segments};
+use cardiomech::electrics::{Source, TissueState, TissueStepper};
+use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
+use cardiomech::ionic::cell::sac_source;
+use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::{Error, Grid};
+
+/// SAC with a stretch that varies over the grid (a stand-in for the coupled run).
+struct VaryingStretch {
+    nx: usize,
+}
+
+impl Source for VaryingStretch {
+    fn add_row(&self, _t: f64, j: usize, v_row: &[f64], out: &mut [f64]) {
+        for (i, (o, &v)) in out.iter_mut().zip(v_row).enumerate() {
+            let ic = 1.0 + 0.1 * ((i as f64 / self.nx as f64) * 6.283).sin() * (j as f64 * 0.05).cos();
+            *o += sac_source(0.2, ic, v);
+        }
+    }
+}
+
+fn stepper(grid: Grid, scheme: Scheme) -> TissueStepper<AlievPanfilov, ConstantDiagonal> {
+    let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+    TissueStepper::try_new(AlievPanfilov::default(), d, scheme, 0.02).unwrap()
+}
+
+/// A broken-wave start scaled to a small grid centred on the origin.
+fn small_protocol(half_x: f64) -> Protocol {
+    Protocol::Literal(Literal {
+        segments: Segments {
+            excited: Region {
+                x: [-half_x, half_x],
+                y: [0.0, 4.0],
+            },
+            refractory: Region {
+                x: [-half_x, half_x],
+                y: [-2.0, 1.0],
+            },
+            w_r: 1.0,
+        },
+    })
+}
+
+#[test]
+fn results_are_bitwise_independent_of_the_thread_count() {
+    // 64 x 200: bands of 64 rows, so 4 rayon tasks
+    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let run = |threads: usize, scheme: Scheme| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut st = stepper(grid, scheme);
+            let mut s = small_protocol(20.0).initial_state(&grid, st.model()).unwrap();
+            st.run(&mut s, 300, &VaryingStretch { nx: 64 }).unwrap();
+            s
+        })
+    };
+    for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
+        let (one, two) = (run(1, scheme), run(2, scheme));
+        assert!(one.v().iter().any(|&v| v > 0.5), "a wave is present");
+        assert_eq!(one.v(), two.v());
+        assert_eq!(one.states(), two.states());
+        assert_eq!(one.t(), two.t());
+    }
+}
+
+struct Kick {
+    node: (usize, usize),
+    value: f64,
+}
+
+impl Source for Kick {
+    fn add_row(&self, _t: f64, j: usize, _v: &[f64], out: &mut [f64]) {
+        if j == self.node.1 {
+            out[self.node.0] += self.value;
+        }
+    }
+}
+
+#[test]
+fn blow_up_and_nan_are_reported_with_time_and_node() {
+    let grid = Grid::try_new(40, 300, 1.0, [0.0; 2]).unwrap();
+    for value in [1e7, f64::NAN] {
+        let mut st = stepper(grid, Scheme::SemiImplicit);
+        let mut s = st.resting_state();
+        st.run(&mut s, 3, &cardiomech::electrics::NoSource).unwrap();
+        let kick = Kick {
+            node: (7, 250),
+            value,
+        };
+        match st.step_with(&mut s, &kick) {
+            Err(Error::BlowUp { field, time, i, j, .. }) => {
+                assert_eq!((field, i, j), ("v", 7, 250));
+                assert!((time - 0.08).abs() < 1e-12);
+            }
+            other => panic!("expected a blow-up, got {other:?}"),
+        }
+    }
+}
+
+/// A model that only implements forward Euler (the trait's default `step`).
+struct EulerOnly;
+
+impl IonicModel for EulerOnly {
+    fn name(&self) -> &str {
+        "euler-only"
+    }
+    fn state_names(&self) -> &[&'static str] {
+        &[]
+    }
+    fn resting_state(&self) -> (f64, Vec<f64>) {
+        (0.0, vec![])
+    }
+    fn rates(&self, v: f64, _s: &[f64], _ds: &mut [f64]) -> f64 {
+        -v
+    }
+}
+
+#[test]
+fn construction_rejects_bad_schemes_steps_and_states() {
+    let grid = Grid::try_new(16, 16, 1.0, [0.0; 2]).unwrap();
+    let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+    assert!((d.stable_dt() - 1.0 / 6.0).abs() < 1e-15);
+    let m = AlievPanfilov::default();
+    assert!(matches!(
+        TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.2),
+        Err(Error::UnstableTimeStep { .. })
+    ));
+    assert!(matches!(
+        TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.0),
+        Err(Error::InvalidParameter { name: "dt", .. })
+    ));
+    assert!(matches!(
+        TissueStepper::try_new(EulerOnly, d, Scheme::SemiImplicit, 0.02),
+        Err(Error::UnsupportedScheme { .. })
+    ));
+    // a state from another grid
+    let mut st = TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.02).unwrap();
+    let other = Grid::try_new(16, 8, 1.0, [0.0; 2]).unwrap();
+    let mut s = TissueState::resting(&other, &m);
+    assert!(matches!(st.step(&mut s), Err(Error::ShapeMismatch { .. })));
+    assert!(TissueState::from_fields(&grid, &m, 0.0, vec![f64::NAN; 256], vec![0.0; 256]).is_err());
+    // replacing the operator re-checks stability and keeps the old one on error
+    let fast = ConstantDiagonal::try_new(grid, 30.0, 1.0).unwrap();
+    assert!(matches!(st.set_diffusion(fast), Err(Error::UnstableTimeStep { .. })));
+    assert_eq!(st.diffusion().conductivities(), (2.0, 1.0));
+    let ok = ConstantDiagonal::try_new(grid, 1.0, 1.0).unwrap();
+    st.set_diffusion(ok).unwrap();
+    assert_eq!(st.diffusion().conductivities(), (1.0, 1.0));
+    assert!(matches!(
+        st.update_diffusion(|d| *d = fast),
+        Err(Error::UnstableTimeStep { .. })
+    ));
+    let mut s = st.resting_state();
+    assert!(matches!(st.step(&mut s), Err(Error::UnstableTimeStep { .. })));
+}
+
+#[test]
+fn flushing_subnormals_changes_nothing_above_the_flush_level() {
+    let grid = Grid::try_new(48, 48, 1.0, [-24.0, -24.0]).unwrap();
+    let run = |model: AlievPanfilov, steps: usize| {
+        let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+        let mut st = TissueStepper::try_new(model, d, Scheme::SemiImplicit, 0.02).unwrap();
+        let mut s = small_protocol(12.0).initial_state(&grid, &model).unwrap();
+        // resting tissue seeded with values from 1e-100 down into the subnormal range
+        for (c, v) in s.v_mut().iter_mut().enumerate() {
+            if *v == 0.0 {
+                *v = 10f64.powf(-100.0 - 220.0 * ((c * 7919) % 1000) as f64 / 1000.0);
+            }
+        }
+        st.run(&mut s, steps, &cardiomech::electrics::NoSource).unwrap();
+        s
+    };
+    let raw_model = AlievPanfilov::default().with_flush_below(0.0).unwrap();
+    let (flushed, raw) = (run(AlievPanfilov::default(), 1), run(raw_model, 1));
+    let acted = flushed.v().iter().zip(raw.v()).filter(|(f, r)| **f == 0.0 && **r != 0.0).count();
+    assert!(acted > 100, "the flush zeroed {acted} values in the first step");
+    let (flushed, raw) = (run(AlievPanfilov::default(), 1000), run(raw_model, 1000));
+    assert!(raw.v().iter().any(|&v| v > 0.5), "a wave is present");
+    let max_diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let (dv, dw) = (max_diff(flushed.v(), raw.v()), max_diff(flushed.states(), raw.states()));
+    println!("flush vs raw after 1000 steps: max |dv| = {dv:e}, max |dw| = {dw:e} ({acted} values flushed in step 1)");
+    assert!(dv < 1e-140 && dw < 1e-140);
+}
+
+#[test]
+fn protocols_lay_down_the_paper_segments_and_break() {
+    let grid = Grid::paper_electrical();
+    let m = AlievPanfilov::default();
+    let p = Protocol::default();
+    let s = p.initial_state(&grid, &m).unwrap();
+    let w = s.state_field(0);
+    let excited: Vec<_> = (0..grid.len()).filter(|&c| s.v()[c] == 1.0).map(|c| grid.ij(c)).collect();
+    let refractory: Vec<_> = (0..grid.len()).filter(|&c| w[c] == 1.0).map(|c| grid.ij(c)).collect();
+    assert_eq!(excited.len(), 80 * 4);
+    assert_eq!(refractory.len(), 80 * 3);
+    assert!(excited.iter().all(|&(i, j)| (60..140).contains(&i) && (100..104).contains(&j)));
+    assert!(refractory.iter().all(|&(i, j)| (60..140).contains(&i) && (98..101).contains(&j)));
+    let overlap = excited.iter().filter(|e| refractory.contains(e)).count();
+    assert_eq!(overlap, 80, "one row of overlap");
+    assert_eq!(p, toml::from_str::<Protocol>("kind = \"broken-wave\"").unwrap());
+    let literal: Protocol = toml::from_str("kind = \"literal\"\n[segments]\nw_r = 0.5").unwrap();
+    assert_eq!(literal.segments().w_r, 0.5);
+    assert!(toml::from_str::<Protocol>("kind = \"ring\"").is_err());
+    // the break keeps only -40 <= X < 40, Y >= 2
+    let b = BrokenWave::default();
+    let mut s = TissueState::from_fields(&grid, &m, 30.0, vec![0.5; grid.len()], vec![0.7; grid.len()]).unwrap();
+    b.apply_break(&grid, &m, &mut s);
+    for c in 0..grid.len() {
+        let (i, j) = grid.ij(c);
+        let kept = (60..140).contains(&i) && j >= 102;
+        assert_eq!(s.v()[c], if kept { 0.5 } else { 0.0 });
+        assert_eq!(s.states()[c], if kept { 0.7 } else { 0.0 });
+    }
+}
+
+#[test]
+fn prerun_config_parses_and_validates() {
+    let cfg: Prerun = toml::from_str("t_end = 50.0\n[protocol]\nkind = \"literal\"").unwrap();
+    assert_eq!(cfg.t_end, 50.0);
+    assert!(matches!(cfg.protocol, Protocol::Literal(_)));
+    assert_eq!(cfg.dt, 0.02);
+    let bad: Prerun = toml::from_str("dt = 0.5").unwrap();
+    assert!(matches!(bad.stepper(), Err(Error::UnstableTimeStep { .. })));
+}
+
+/// The full rigid pre-run of SPEC §4 (200 x 200 to T = 600, 1.2e9 cell updates):
+/// release mode only, `cargo test --release --test tissue -- --ignored`.
+#[test]
+#[ignore]
+fn broken_wave_persists_and_literal_dies_out_by_t600() {
+    let broken = Prerun::default().run().unwrap();
+    let max_v = broken.v().iter().copied().fold(f64::MIN, f64::max);
+    let excited = broken.v().iter().filter(|&&v| v > 0.5).count();
+    println!("broken wave at T = 600: max v {max_v}, excited nodes {excited}");
+    assert!(max_v > 0.9 && excited > 500);
+    let literal = Prerun {
+        protocol: Protocol::Literal(Literal::default()),
+        ..Prerun::default()
+    }
+    .run()
+    .unwrap();
+    let max_v = literal.v().iter().copied().fold(f64::MIN, f64::max);
+    println!("literal at T = 600: max v {max_v}");
+    assert!(max_v < 0.1);
+}
