@@ -13,11 +13,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Quasi-static deformation of the tissue for one potential map.
+    Mech(cli::mech::Args),
+}
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: cardiomech::Result<()> = match cli.command {};
+    let result: cardiomech::Result<()> = match cli.command {
+        Command::Mech(args) => cli::mech::run(args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

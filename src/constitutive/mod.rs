@@ -13,6 +13,12 @@
 
 use nalgebra::{Matrix2, Matrix4, Vector2};
 
+pub mod active_strain;
+pub mod neo_hookean;
+
+pub use active_strain::{ActiveStrain, PaperMaterial};
+pub use neo_hookean::{NeoHookean, QuadraticPenalty};
+
 /// A 2x2 real matrix (deformation gradients, stresses).
 pub type Mat2 = Matrix2<f64>;
 /// A 2-vector (fibre directions, displacements).

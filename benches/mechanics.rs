@@ -1,0 +1,104 @@
+//! Mechanics benchmarks: assembly, Cholesky factorisation and solve, FFT-preconditioned
+//! CG, and whole warm-started Newton solves for a spiral-like activation (beta = 0.2),
+//! at 50², 100² and 200² mechanics nodes (spacing 4, as the paper's 50² grid).
+//!
+//! `cargo bench --bench mechanics`; compare with `peers/spsolve_peer.py` (same machine,
+//! same session).
+
+use std::f64::consts::TAU;
+
+use cardiomech::constitutive::PaperMaterial;
+use cardiomech::mechanics::assembly::Assembler;
+use cardiomech::mechanics::linear::{PinnedCholesky, SpectralCg};
+use cardiomech::mechanics::synthetic::spiral_potential;
+use cardiomech::mechanics::{FibreField, LinearSolverKind, NewtonOptions, QuasiStatic};
+use cardiomech::Grid;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+
+const BETA: f64 = 0.2;
+const SIZES: [usize; 3] = [50, 100, 200];
+/// Spiral rotation between two mechanical steps (a period of ~12 time units).
+const STEP_PHASE: f64 = TAU / 12.0;
+
+fn grid(n: usize) -> Grid {
+    Grid::try_new(n, n, 4.0, [-2.0 * n as f64, -2.0 * n as f64]).unwrap()
+}
+
+fn gamma(g: &Grid, phase: f64) -> Vec<f64> {
+    spiral_potential(g, 0.4 * g.extent()[0], phase).iter().map(|v| -BETA * v).collect()
+}
+
+fn solver(n: usize, kind: LinearSolverKind) -> QuasiStatic<PaperMaterial> {
+    let options = NewtonOptions {
+        linear_solver: kind,
+        ..NewtonOptions::default()
+    };
+    let mut mech = QuasiStatic::try_new(grid(n), PaperMaterial::paper(), FibreField::paper(), options).unwrap();
+    mech.set_activation(&gamma(&grid(n), 0.0)).unwrap();
+    mech.solve().unwrap();
+    mech
+}
+
+fn kernels(c: &mut Criterion) {
+    let mut group = c.benchmark_group("mechanics_kernels");
+    group.sample_size(20);
+    for n in SIZES {
+        let mech = solver(n, LinearSolverKind::FftCg);
+        let (problem, u) = (mech.problem(), mech.displacement());
+        let mut asm = Assembler::try_new(problem.lattice()).unwrap();
+        asm.assemble(problem, u).unwrap();
+        group.bench_function(BenchmarkId::new("assembly", n), |b| {
+            b.iter(|| asm.assemble(problem, u).unwrap())
+        });
+        let rhs: Vec<f64> = (0..u.len()).map(|k| ((k * 7919) % 101) as f64 - 50.0).collect();
+        let mut rhs = rhs;
+        cardiomech::mechanics::linear::remove_mean(&mut rhs);
+        let mut chol = PinnedCholesky::try_new(&asm).unwrap();
+        group.bench_function(BenchmarkId::new("cholesky_factorise", n), |b| {
+            b.iter(|| chol.factorise(&asm).unwrap())
+        });
+        let mut x = rhs.clone();
+        group.bench_function(BenchmarkId::new("cholesky_solve", n), |b| {
+            b.iter(|| {
+                x.copy_from_slice(&rhs);
+                chol.solve(&mut x)
+            })
+        });
+        let mut cg = SpectralCg::new(problem.lattice());
+        group.bench_function(BenchmarkId::new("fft_cg_solve_rtol1e-8", n), |b| {
+            b.iter(|| {
+                x.copy_from_slice(&rhs);
+                cg.solve(&asm, &mut x, 1e-8).unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+fn newton(c: &mut Criterion) {
+    let mut group = c.benchmark_group("mechanics_newton");
+    group.sample_size(20);
+    for n in SIZES {
+        let g = grid(n);
+        let maps = [gamma(&g, 0.0), gamma(&g, STEP_PHASE)];
+        for kind in [LinearSolverKind::FftCg, LinearSolverKind::Cholesky] {
+            if kind == LinearSolverKind::Cholesky && n > 100 {
+                continue;
+            }
+            let mut mech = solver(n, kind);
+            let mut step = 0;
+            let name = format!("warm_{kind:?}");
+            group.bench_function(BenchmarkId::new(name, n), |b| {
+                b.iter(|| {
+                    step += 1;
+                    mech.set_activation(&maps[step % 2]).unwrap();
+                    mech.solve().unwrap().iterations
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernels, newton);
+criterion_main!(benches);

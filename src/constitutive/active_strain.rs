@@ -1,0 +1,248 @@
+//! The active-strain composition `Psi(F; Fo) = Jo W(F Fo^-1) + U(J)` (SPEC §1, paper
+//! eq. (26)–(27)) of any passive law `W` and any volumetric energy `U`.
+//!
+//! # Derivation of stress and tangent
+//!
+//! Write `G = Fo^-1`, `Jo = det Fo`, `Fe = F G`, `J = det F`, `S = dW/dFe`,
+//! `C = d^2W/dFe^2` (4x4, row-major flattening `vec(F) = [F11, F12, F21, F22]`, see
+//! [`crate::constitutive`]).
+//!
+//! - `Fe` is linear in `F`: `vec(dF G) = M vec(dF)` with `M[(2c+d), (2k+l)] = δ_ck G_ld`.
+//! - `dJ/dF = cof F = J F^-T` and in 2D `cof F = [[F22, -F21], [-F12, F11]]` is linear in
+//!   `F`: `vec(d cof F) = D vec(dF)` with the constant matrix `D` whose only non-zeros are
+//!   `D[0,3] = D[3,0] = 1`, `D[1,2] = D[2,1] = -1`.
+//!
+//! Hence, by the chain rule,
+//!
+//! ```text
+//! P = dPsi/dF = Jo M^T vec(S) + U'(J) cof F        = Jo S Fo^-T + U'(J) J F^-T
+//! A = dP/dF   = Jo M^T C M + U''(J) vec(cof F) vec(cof F)^T + U'(J) D
+//! ```
+//!
+//! `A` is symmetric whenever `C` is (hyperelasticity). The fibre direction handed to `W`
+//! is the image of the reference fibre in the intermediate configuration,
+//! `Fo n / |Fo n|` (equal to `n` for the paper's `Fo = I + gamma n ⊗ n`).
+
+use super::{
+    MaterialPoint, Mat2, PassiveEnergy, Response, StrainEnergy, Tangent, Vec2, VolumetricEnergy,
+};
+use crate::constitutive::neo_hookean::{NeoHookean, QuadraticPenalty};
+use crate::error::Result;
+
+/// `Psi(F; Fo) = Jo W(F Fo^-1) + U(det F)` for a passive law `W` and a volumetric
+/// energy `U` (paper eq. (26)–(27); `Jo` multiplies `W` only, as in (27)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActiveStrain<W: PassiveEnergy, U: VolumetricEnergy> {
+    /// Passive energy of the elastic part `Fe = F Fo^-1`.
+    pub passive: W,
+    /// Volumetric energy of the total `J = det F`.
+    pub volumetric: U,
+}
+
+/// The paper's material: active-strain neo-Hookean with a quadratic penalty.
+pub type PaperMaterial = ActiveStrain<NeoHookean, QuadraticPenalty>;
+
+impl<W: PassiveEnergy, U: VolumetricEnergy> ActiveStrain<W, U> {
+    /// Composes `passive` and `volumetric`.
+    pub fn new(passive: W, volumetric: U) -> Self {
+        Self {
+            passive,
+            volumetric,
+        }
+    }
+}
+
+impl PaperMaterial {
+    /// Shear modulus of the paper (SPEC §2).
+    pub const PAPER_MU: f64 = 2000.0;
+    /// Penalty modulus of the paper (SPEC §2).
+    pub const PAPER_ALPHA: f64 = 1200.0;
+
+    /// Neo-Hookean (`mu`) plus quadratic penalty (`alpha`), both in stress units.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] unless both are finite and positive.
+    pub fn neo_hookean(mu: f64, alpha: f64) -> Result<Self> {
+        Ok(Self::new(
+            NeoHookean::try_new(mu)?,
+            QuadraticPenalty::try_new(alpha)?,
+        ))
+    }
+
+    /// The paper's material, `mu = 2000`, `alpha = 1200`.
+    pub fn paper() -> Self {
+        Self::new(
+            NeoHookean {
+                mu: Self::PAPER_MU,
+            },
+            QuadraticPenalty {
+                alpha: Self::PAPER_ALPHA,
+            },
+        )
+    }
+}
+
+/// `M` with `vec(X G) = M vec(X)` for 2x2 `X` (row-major flattening).
+#[inline]
+fn right_multiplication(g: &Mat2) -> Tangent {
+    let mut m = Tangent::zeros();
+    for c in 0..2 {
+        for d in 0..2 {
+            for l in 0..2 {
+                m[(2 * c + d, 2 * c + l)] = g[(l, d)];
+            }
+        }
+    }
+    m
+}
+
+/// `cof F = [[F22, -F21], [-F12, F11]]` flattened row-major.
+#[inline]
+fn cofactor_flat(f: &Mat2) -> nalgebra::Vector4<f64> {
+    nalgebra::Vector4::new(f[(1, 1)], -f[(1, 0)], -f[(0, 1)], f[(0, 0)])
+}
+
+/// Derivative of the flattened cofactor, `D = d vec(cof F) / d vec(F)`.
+#[inline]
+fn cofactor_derivative() -> Tangent {
+    let mut d = Tangent::zeros();
+    d[(0, 3)] = 1.0;
+    d[(3, 0)] = 1.0;
+    d[(1, 2)] = -1.0;
+    d[(2, 1)] = -1.0;
+    d
+}
+
+impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> {
+    fn evaluate(&self, f: &Mat2, at: &MaterialPoint) -> Response {
+        let jo = at.fo.determinant();
+        // Fo is invertible for admissible activations (Jo > 0); a singular Fo yields
+        // non-finite values that the solver reports as a non-finite residual.
+        let g = at.fo.try_inverse().unwrap_or(Mat2::from_element(f64::NAN));
+        let fibre_o = at.fo * at.fibre;
+        let fibre_o: Vec2 = fibre_o / fibre_o.norm();
+        let passive = self.passive.evaluate(&(f * g), &fibre_o);
+        let j = f.determinant();
+        let (u, du, d2u) = self.volumetric.evaluate(j);
+        let cof = cofactor_flat(f);
+        let m = right_multiplication(&g);
+        let stress = jo * passive.stress * g.transpose()
+            + du * Mat2::new(cof[0], cof[1], cof[2], cof[3]);
+        let tangent = jo * m.transpose() * passive.tangent * m
+            + d2u * cof * cof.transpose()
+            + du * cofactor_derivative();
+        Response {
+            energy: jo * passive.energy + u,
+            stress,
+            tangent,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::active_deformation;
+
+    fn points() -> Vec<(Mat2, MaterialPoint)> {
+        let n = Vec2::new(0.6, 0.8);
+        let f = |a, b, c, d| Mat2::new(a, b, c, d);
+        vec![
+            (f(1.0, 0.0, 0.0, 1.0), MaterialPoint::passive(n)),
+            (
+                f(1.1, 0.2, -0.1, 0.9),
+                MaterialPoint {
+                    fo: active_deformation(-0.2, &Vec2::new(1.0, 0.0)),
+                    fibre: Vec2::new(1.0, 0.0),
+                },
+            ),
+            (
+                f(0.8, -0.3, 0.25, 1.2),
+                MaterialPoint {
+                    fo: active_deformation(-0.35, &n),
+                    fibre: n,
+                },
+            ),
+        ]
+    }
+
+    fn unit(k: usize) -> Mat2 {
+        let mut e = Mat2::zeros();
+        e[(k / 2, k % 2)] = 1.0;
+        e
+    }
+
+    #[test]
+    fn stress_is_the_derivative_of_the_energy() {
+        let psi = PaperMaterial::paper();
+        let eps = 1e-6;
+        for (f, at) in points() {
+            let p = psi.stress(&f, &at);
+            for k in 0..4 {
+                let fd = (psi.energy(&(f + eps * unit(k)), &at)
+                    - psi.energy(&(f - eps * unit(k)), &at))
+                    / (2.0 * eps);
+                let exact = p[(k / 2, k % 2)];
+                assert!((fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()), "{fd} {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn tangent_is_the_derivative_of_the_stress() {
+        let psi = PaperMaterial::paper();
+        let eps = 1e-6;
+        for (f, at) in points() {
+            let a = psi.tangent(&f, &at);
+            assert!((a - a.transpose()).norm() <= 1e-9 * a.norm());
+            for l in 0..4 {
+                let dp = (psi.stress(&(f + eps * unit(l)), &at)
+                    - psi.stress(&(f - eps * unit(l)), &at))
+                    / (2.0 * eps);
+                for k in 0..4 {
+                    let fd = dp[(k / 2, k % 2)];
+                    let exact = a[(k, l)];
+                    assert!((fd - exact).abs() <= 1e-5 * (1.0 + exact.abs()), "{fd} {exact}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matches_the_closed_form_of_the_paper() {
+        // SPEC §1: P = mu Jo F Fo^-1 Fo^-T + alpha J (J - 1) F^-T
+        let (mu, alpha) = (PaperMaterial::PAPER_MU, PaperMaterial::PAPER_ALPHA);
+        let psi = PaperMaterial::paper();
+        for (f, at) in points() {
+            let jo = at.fo.determinant();
+            let g = at.fo.try_inverse().unwrap();
+            let j = f.determinant();
+            let expected = mu * jo * f * g * g.transpose()
+                + alpha * j * (j - 1.0) * f.try_inverse().unwrap().transpose();
+            assert!((psi.stress(&f, &at) - expected).norm() <= 1e-10 * expected.norm());
+        }
+    }
+
+    #[test]
+    fn the_active_deformation_costs_no_passive_energy() {
+        // at F = Fo the elastic part is the identity: W(I) = 0, so Psi = U(Jo), and the
+        // stress is the uniform Jo (mu + U'(Jo)) Fo^-T (divergence free under uniform
+        // activation, hence u = 0 is an equilibrium).
+        let psi = PaperMaterial::paper();
+        let n = Vec2::new(1.0, 0.0);
+        for gamma in [-0.4, -0.1, 0.0, 0.2] {
+            let at = MaterialPoint {
+                fo: active_deformation(gamma, &n),
+                fibre: n,
+            };
+            let jo = 1.0 + gamma;
+            let r = psi.evaluate(&at.fo, &at);
+            let alpha = PaperMaterial::PAPER_ALPHA;
+            assert!((r.energy - 0.5 * alpha * gamma * gamma).abs() < 1e-9);
+            let expected = jo
+                * (PaperMaterial::PAPER_MU + alpha * gamma)
+                * at.fo.try_inverse().unwrap().transpose();
+            assert!((r.stress - expected).norm() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,216 @@
+//! The quasi-static problem: lattice, strain energy, fibres, activation, body force.
+
+use crate::constitutive::{MaterialPoint, StrainEnergy, Vec2};
+use crate::error::{Error, Result};
+use crate::grid::{check_finite, Grid};
+use crate::kinematics::{active_deformation, ActivationLaw};
+
+use super::lattice::{Lattice, GAUSS_POINTS};
+
+/// The unit fibre direction `n(X)` of the reference configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FibreField {
+    /// The same direction everywhere (the paper: `(1, 0)`).
+    Uniform(Vec2),
+    /// One direction per mechanics node (layout of [`crate::grid`]), interpolated
+    /// bilinearly to the quadrature points and renormalised.
+    Nodal(Vec<Vec2>),
+}
+
+impl FibreField {
+    /// The paper's fibres, `n = (1, 0)` everywhere.
+    pub fn paper() -> Self {
+        FibreField::Uniform(Vec2::new(1.0, 0.0))
+    }
+
+    /// Fibre direction at Gauss point `g` of element `e`.
+    fn at(&self, lattice: &Lattice, e: usize, g: usize) -> Vec2 {
+        match self {
+            FibreField::Uniform(n) => *n,
+            FibreField::Nodal(nodal) => {
+                let nodes = lattice.element_nodes(e);
+                let n: Vec2 = (0..4).map(|a| lattice.shape(g)[a] * nodal[nodes[a]]).sum();
+                n / n.norm()
+            }
+        }
+    }
+
+    fn validate(&self, grid: &Grid) -> Result<()> {
+        let unit = |n: &Vec2| n.iter().all(|c| c.is_finite()) && (n.norm() - 1.0).abs() < 1e-9;
+        match self {
+            FibreField::Uniform(n) if unit(n) => Ok(()),
+            FibreField::Nodal(nodal) if nodal.len() != grid.len() => Err(Error::ShapeMismatch {
+                what: "fibre field",
+                expected: format!("{} directions", grid.len()),
+                found: format!("{} directions", nodal.len()),
+            }),
+            FibreField::Nodal(nodal) => match nodal.iter().position(|n| !unit(n)) {
+                None => Ok(()),
+                Some(index) => Err(Error::NonFinite {
+                    what: "fibre field (not a unit vector)",
+                    index,
+                }),
+            },
+            FibreField::Uniform(_) => Err(Error::InvalidParameter {
+                name: "fibre",
+                value: f64::NAN,
+                reason: "must be a finite unit vector",
+            }),
+        }
+    }
+}
+
+/// A periodic quasi-static active-strain problem `Div P = b`, `P = dPsi/dF`, on the
+/// mechanics grid (paper eq. (26)), with the activation `gamma` given per mechanics node.
+///
+/// The activation is interpolated bilinearly to the quadrature points:
+/// `gamma_g = sum_a N_a(X_g) gamma_a`, `Fo_g = I + gamma_g n_g ⊗ n_g` (eq. (4)).
+#[derive(Clone, Debug)]
+pub struct MechanicsProblem<E> {
+    lattice: Lattice,
+    energy: E,
+    fibres: FibreField,
+    gamma: Vec<f64>,
+    points: Vec<[MaterialPoint; GAUSS_POINTS]>,
+    body_force: Option<Vec<[Vec2; GAUSS_POINTS]>>,
+}
+
+impl<E: StrainEnergy> MechanicsProblem<E> {
+    /// A passive problem (`gamma = 0`) for `energy` with fibres `fibres` on `grid`.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] / [`Error::NonFinite`] / [`Error::InvalidParameter`] if
+    /// the fibre field does not have one finite unit vector per node.
+    pub fn try_new(grid: Grid, energy: E, fibres: FibreField) -> Result<Self> {
+        fibres.validate(&grid)?;
+        let lattice = Lattice::new(grid);
+        let mut problem = Self {
+            points: Vec::with_capacity(lattice.n_elements()),
+            gamma: grid.zeros(),
+            lattice,
+            energy,
+            fibres,
+            body_force: None,
+        };
+        problem.refresh_points();
+        Ok(problem)
+    }
+
+    /// Sets the activation `gamma` at every mechanics node (layout of [`crate::grid`]).
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] for a wrong length, [`Error::NonFinite`] for NaN/inf,
+    /// [`Error::InvalidParameter`] if some `gamma <= -1` (then `Jo = 1 + gamma <= 0`).
+    pub fn set_activation(&mut self, gamma: &[f64]) -> Result<()> {
+        let grid = *self.lattice.grid();
+        grid.check_len("activation gamma", gamma)?;
+        check_finite("activation gamma", gamma)?;
+        if let Some(&g) = gamma.iter().find(|&&g| g <= -1.0) {
+            return Err(Error::InvalidParameter {
+                name: "gamma",
+                value: g,
+                reason: "must be > -1 (Jo = 1 + gamma > 0)",
+            });
+        }
+        self.gamma.copy_from_slice(gamma);
+        self.refresh_points();
+        Ok(())
+    }
+
+    /// Sets `gamma = law(v)` from a potential `v` given on the mechanics nodes.
+    ///
+    /// # Errors
+    /// As [`MechanicsProblem::set_activation`].
+    pub fn set_activation_from_potential(
+        &mut self,
+        law: &impl ActivationLaw,
+        v: &[f64],
+    ) -> Result<()> {
+        self.lattice.grid().check_len("potential", v)?;
+        check_finite("potential", v)?;
+        let gamma: Vec<f64> = v.iter().map(|&v| law.gamma(v)).collect();
+        self.set_activation(&gamma)
+    }
+
+    /// Adds a body force `b(X)` per unit reference area, so the equations become
+    /// `Div P + b = 0` (used by manufactured solutions). Its mean over the quadrature
+    /// points is removed: on the torus only a load with zero resultant is compatible
+    /// with periodic equilibrium.
+    pub fn set_body_force(&mut self, b: impl Fn(f64, f64) -> Vec2) {
+        let lattice = &self.lattice;
+        let mut values: Vec<[Vec2; GAUSS_POINTS]> = (0..lattice.n_elements())
+            .map(|e| {
+                std::array::from_fn(|g| {
+                    let [x, y] = lattice.gauss_position(e, g);
+                    b(x, y)
+                })
+            })
+            .collect();
+        let count = (values.len() * GAUSS_POINTS) as f64;
+        let mean: Vec2 = values.iter().flatten().sum::<Vec2>() / count;
+        values.iter_mut().flatten().for_each(|v| *v -= mean);
+        self.body_force = Some(values);
+    }
+
+    /// Removes the body force.
+    pub fn clear_body_force(&mut self) {
+        self.body_force = None;
+    }
+
+    fn refresh_points(&mut self) {
+        let lattice = &self.lattice;
+        let (gamma, fibres) = (&self.gamma, &self.fibres);
+        self.points.clear();
+        self.points.extend((0..lattice.n_elements()).map(|e| {
+            std::array::from_fn(|g| {
+                let n = fibres.at(lattice, e, g);
+                MaterialPoint {
+                    fo: active_deformation(lattice.interpolate(gamma, e, g), &n),
+                    fibre: n,
+                }
+            })
+        }));
+    }
+
+    /// The Q1 lattice.
+    #[inline]
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// The mechanics grid.
+    #[inline]
+    pub fn grid(&self) -> &Grid {
+        self.lattice.grid()
+    }
+
+    /// The strain energy.
+    #[inline]
+    pub fn energy(&self) -> &E {
+        &self.energy
+    }
+
+    /// The fibre field.
+    #[inline]
+    pub fn fibres(&self) -> &FibreField {
+        &self.fibres
+    }
+
+    /// The nodal activation `gamma`.
+    #[inline]
+    pub fn activation(&self) -> &[f64] {
+        &self.gamma
+    }
+
+    /// Material points (`Fo`, fibre) at the Gauss points of element `e`.
+    #[inline]
+    pub fn points(&self, e: usize) -> &[MaterialPoint; GAUSS_POINTS] {
+        &self.points[e]
+    }
+
+    /// Body force at the Gauss points of element `e`, if any.
+    #[inline]
+    pub fn body_force(&self, e: usize) -> Option<&[Vec2; GAUSS_POINTS]> {
+        self.body_force.as_ref().map(|b| &b[e])
+    }
+}

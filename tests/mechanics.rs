@@ -1,0 +1,316 @@
+//! Verification of the periodic quasi-static mechanics (SPEC §3, §6.3).
+
+use cardiomech::constitutive::{MaterialPoint, PaperMaterial, StrainEnergy, Vec2};
+use cardiomech::kinematics::active_deformation;
+use cardiomech::mechanics::{
+    FibreField, LinearSolverKind, MechanicsProblem, NewtonOptions, NewtonSolver, QuasiStatic,
+};
+use cardiomech::{Error, Grid};
+use std::f64::consts::TAU;
+
+const L: f64 = 200.0;
+
+fn grid(nx: usize, ny: usize) -> Grid {
+    Grid::try_new(nx, ny, L / nx as f64, [-100.0, -100.0]).unwrap()
+}
+
+fn options(kind: LinearSolverKind) -> NewtonOptions {
+    NewtonOptions {
+        residual_tolerance: 1e-11,
+        linear_solver: kind,
+        ..NewtonOptions::default()
+    }
+}
+
+fn solve(grid: Grid, gamma: &[f64], kind: LinearSolverKind) -> (Vec<f64>, usize) {
+    let mut mech =
+        QuasiStatic::try_new(grid, PaperMaterial::paper(), FibreField::paper(), options(kind))
+            .unwrap();
+    mech.set_activation(gamma).unwrap();
+    let iterations = mech.solve().unwrap().iterations;
+    (mech.displacement().to_vec(), iterations)
+}
+
+/// Observed orders `log2(e_k / e_{k+1})` of errors on grids refined by 2.
+fn orders(errors: &[f64]) -> Vec<f64> {
+    errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+}
+
+#[test]
+fn uniform_activation_gives_zero_displacement() {
+    let g = grid(12, 10);
+    for kind in [LinearSolverKind::Cholesky, LinearSolverKind::FftCg] {
+        let (u, iterations) = solve(g, &vec![-0.2; g.len()], kind);
+        assert_eq!(iterations, 0);
+        assert!(u.iter().all(|&x| x == 0.0));
+    }
+}
+
+/// SPEC §6.3: `u' = (c - m) / (m + alpha)`, `m = mu / (1 + gamma)`, `mean(u') = 0`,
+/// integrated to high accuracy (periodic trapezoid rule, spectrally accurate).
+fn exact_1d(gamma: impl Fn(f64) -> f64, x_nodes: &[f64]) -> Vec<f64> {
+    let (mu, alpha) = (PaperMaterial::PAPER_MU, PaperMaterial::PAPER_ALPHA);
+    let m = |x: f64| mu / (1.0 + gamma(x));
+    let n = 4096;
+    let dx = L / n as f64;
+    let xs: Vec<f64> = (0..n).map(|k| -100.0 + k as f64 * dx).collect();
+    let c = xs.iter().map(|&x| m(x) / (m(x) + alpha)).sum::<f64>()
+        / xs.iter().map(|&x| 1.0 / (m(x) + alpha)).sum::<f64>();
+    let du = |x: f64| (c - m(x)) / (m(x) + alpha);
+    // u(X) = int_{-100}^{X} u' by composite Simpson on 2000 panels
+    let u = |x: f64| {
+        let panels = 2000;
+        let hh = (x + 100.0) / panels as f64;
+        (0..panels)
+            .map(|k| {
+                let a = -100.0 + k as f64 * hh;
+                hh / 6.0 * (du(a) + 4.0 * du(a + 0.5 * hh) + du(a + hh))
+            })
+            .sum::<f64>()
+    };
+    let mut values: Vec<f64> = x_nodes.iter().map(|&x| u(x)).collect();
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    values.iter_mut().for_each(|v| *v -= mean);
+    values
+}
+
+#[test]
+fn activation_along_x_only_converges_to_the_1d_solution() {
+    let gamma = |x: f64| -0.2 * (0.5 + 0.5 * (TAU * x / L).cos()) - 0.05 * (2.0 * TAU * x / L).sin();
+    let mut errors = Vec::new();
+    for nx in [16, 32, 64] {
+        let g = grid(nx, 4);
+        let gam = g.sample(|x, _| gamma(x));
+        let (u, _) = solve(g, &gam, LinearSolverKind::Cholesky);
+        let xs: Vec<f64> = (0..nx).map(|i| g.coords(i, 0)[0]).collect();
+        let exact = exact_1d(gamma, &xs);
+        let mut err: f64 = 0.0;
+        for j in 0..4 {
+            for i in 0..nx {
+                let p = g.idx(i, j);
+                err = err.max((u[2 * p] - exact[i]).abs()).max(u[2 * p + 1].abs());
+            }
+        }
+        errors.push(err);
+    }
+    let p = orders(&errors);
+    eprintln!("1D errors {errors:?} orders {p:?}");
+    assert!(p.iter().all(|&o| o >= 1.8), "orders {p:?}");
+}
+
+/// `u*(X)`, `Grad u*` of the manufactured solution.
+fn manufactured(x: f64, y: f64) -> (Vec2, [[f64; 2]; 2]) {
+    let k = TAU / L;
+    let (a, b) = (3.0, 2.0);
+    let u = Vec2::new(
+        a * (k * x).sin() * (k * y).cos(),
+        b * (k * x + 2.0 * k * y).cos(),
+    );
+    let grad = [
+        [a * k * (k * x).cos() * (k * y).cos(), -a * k * (k * x).sin() * (k * y).sin()],
+        [-b * k * (k * x + 2.0 * k * y).sin(), -2.0 * b * k * (k * x + 2.0 * k * y).sin()],
+    ];
+    (u, grad)
+}
+
+fn mms_gamma(x: f64, y: f64) -> f64 {
+    -0.1 * (1.0 + (TAU * (x + y) / L).sin())
+}
+
+/// `P(X)` of the manufactured solution with the exact activation.
+fn mms_stress(x: f64, y: f64) -> cardiomech::constitutive::Mat2 {
+    let (_, g) = manufactured(x, y);
+    let f = cardiomech::constitutive::Mat2::new(1.0 + g[0][0], g[0][1], g[1][0], 1.0 + g[1][1]);
+    let n = Vec2::new(1.0, 0.0);
+    let at = MaterialPoint {
+        fo: active_deformation(mms_gamma(x, y), &n),
+        fibre: n,
+    };
+    PaperMaterial::paper().stress(&f, &at)
+}
+
+/// `b = -Div P(X)` by 4th-order central differences (step 1e-2: error ~1e-10 relative).
+fn mms_body_force(x: f64, y: f64) -> Vec2 {
+    let d = 1e-2;
+    let dd = |f: &dyn Fn(f64) -> cardiomech::constitutive::Mat2| {
+        (f(-2.0 * d) - 8.0 * f(-d) + 8.0 * f(d) - f(2.0 * d)) / (12.0 * d)
+    };
+    let dpx = dd(&|s| mms_stress(x + s, y));
+    let dpy = dd(&|s| mms_stress(x, y + s));
+    -Vec2::new(dpx[(0, 0)] + dpy[(0, 1)], dpx[(1, 0)] + dpy[(1, 1)])
+}
+
+#[test]
+fn manufactured_solution_converges_at_second_order() {
+    let mut errors = Vec::new();
+    for n in [10, 20, 40] {
+        let g = grid(n, n);
+        let mut mech = QuasiStatic::try_new(
+            g,
+            PaperMaterial::paper(),
+            FibreField::paper(),
+            options(LinearSolverKind::FftCg),
+        )
+        .unwrap();
+        mech.set_activation(&g.sample(mms_gamma)).unwrap();
+        mech.problem_mut().set_body_force(mms_body_force);
+        mech.solve().unwrap();
+        let u = mech.displacement();
+        let mut exact: Vec<f64> = (0..g.len())
+            .flat_map(|p| {
+                let (i, j) = g.ij(p);
+                let [x, y] = g.coords(i, j);
+                let (v, _) = manufactured(x, y);
+                [v.x, v.y]
+            })
+            .collect();
+        cardiomech::mechanics::linear::remove_mean(&mut exact);
+        let err = u.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        errors.push(err);
+    }
+    let p = orders(&errors);
+    eprintln!("MMS errors {errors:?} orders {p:?}");
+    assert!(p.iter().all(|&o| o >= 1.8), "orders {p:?}");
+}
+
+#[test]
+fn newton_converges_quadratically() {
+    let g = grid(24, 24);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.0);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.3 * v).collect();
+    let mut opts = options(LinearSolverKind::Cholesky);
+    opts.residual_tolerance = 1e-13;
+    let mut mech = QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
+    mech.set_activation(&gamma).unwrap();
+    let r = mech.solve().unwrap().residual_norms.clone();
+    eprintln!("residuals {r:?}");
+    // in the asymptotic regime (below 1e-3, above round-off) r_{k+1} <= C r_k^2
+    let asymptotic: Vec<(f64, f64)> = r
+        .windows(2)
+        .map(|w| (w[0], w[1]))
+        .filter(|&(a, b)| a < 1e-3 && b > 1e-14)
+        .collect();
+    assert!(!asymptotic.is_empty(), "{r:?}");
+    for (a, b) in asymptotic {
+        assert!(b <= 10.0 * a * a, "not quadratic: {a:e} -> {b:e}");
+        assert!(b.ln() / a.ln() >= 1.8, "order {} ({a:e} -> {b:e})", b.ln() / a.ln());
+    }
+}
+
+/// The unconstrained tangent on a small grid has exactly two zero eigenvalues (the
+/// translations): no checkerboard or hourglass mode.
+#[test]
+fn tangent_null_space_is_exactly_the_translations() {
+    let g = grid(8, 8);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.0);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.2 * v).collect();
+    let mut problem =
+        MechanicsProblem::try_new(g, PaperMaterial::paper(), FibreField::paper()).unwrap();
+    problem.set_activation(&gamma).unwrap();
+    let mut newton = NewtonSolver::try_new(&problem, options(LinearSolverKind::Cholesky)).unwrap();
+    let mut u = vec![0.0; 2 * g.len()];
+    for state in 0..2 {
+        if state == 1 {
+            newton.solve(&problem, &mut u).unwrap(); // deformed equilibrium
+        }
+        let mut asm = newton.assembler().clone();
+        asm.assemble(&problem, &u).unwrap();
+        let k = asm.tangent();
+        let n = 2 * g.len();
+        let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for col in 0..n {
+            let (cp, ri) = (k.symbolic().col_ptr(), k.symbolic().row_idx());
+            let range = cp[col]..cp[col + 1];
+            for (&row, &val) in ri[range.clone()].iter().zip(&k.val()[range]) {
+                dense[(row, col)] = val;
+            }
+        }
+        assert!((&dense - dense.transpose()).amax() <= 1e-10 * dense.amax());
+        let eig = nalgebra::SymmetricEigen::new(dense);
+        let mut lambda: Vec<(f64, usize)> =
+            eig.eigenvalues.iter().copied().enumerate().map(|(i, l)| (l, i)).collect();
+        lambda.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+        let top = lambda.last().unwrap().0;
+        eprintln!("state {state}: smallest {:?}, largest {top}", &lambda[..4]);
+        assert!(lambda[0].0.abs() <= 1e-10 * top && lambda[1].0.abs() <= 1e-10 * top);
+        assert!(lambda[2].0 >= 1e-3 * top, "third eigenvalue {}", lambda[2].0);
+        // the two null vectors span the translations: each is constant per component
+        for &(_, idx) in &lambda[..2] {
+            let vec = eig.eigenvectors.column(idx);
+            for c in 0..2 {
+                let first = vec[c];
+                assert!((0..g.len()).all(|p| (vec[2 * p + c] - first).abs() < 1e-8));
+            }
+        }
+    }
+}
+
+#[test]
+fn cholesky_and_fft_cg_agree_and_results_do_not_depend_on_threads() {
+    let g = grid(20, 16);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.0);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.25 * v).collect();
+    let (direct, _) = solve(g, &gamma, LinearSolverKind::Cholesky);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| solve(g, &gamma, LinearSolverKind::FftCg).0)
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one, two);
+    let scale = direct.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let diff = direct.iter().zip(&one).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(diff <= 1e-8 * scale, "{diff} vs {scale}");
+}
+
+#[test]
+fn inverted_initial_guess_is_reported_with_its_node() {
+    let g = grid(12, 12);
+    let mut mech = QuasiStatic::try_new(
+        g,
+        PaperMaterial::paper(),
+        FibreField::paper(),
+        NewtonOptions::default(),
+    )
+    .unwrap();
+    let mut u = vec![0.0; 2 * g.len()];
+    u[2 * g.idx(5, 7)] = 1.5 * g.h(); // node (5, 7) jumps past its right neighbour
+    mech.set_displacement(&u).unwrap();
+    match mech.solve() {
+        Err(Error::InvertedElement { i, j, jacobian }) => {
+            assert!(jacobian <= 0.0);
+            assert!((5..=6).contains(&i) && (6..=8).contains(&j), "({i}, {j})");
+        }
+        other => panic!("expected InvertedElement, got {other:?}"),
+    }
+}
+
+#[test]
+fn too_few_iterations_and_bad_activations_are_errors() {
+    let g = grid(12, 12);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.0);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.3 * v).collect();
+    let opts = NewtonOptions {
+        max_iterations: 1,
+        ..NewtonOptions::default()
+    };
+    let mut mech = QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
+    mech.set_activation(&gamma).unwrap();
+    match mech.solve() {
+        Err(Error::NoConvergence { iterations, residual, tolerance }) => {
+            assert_eq!(iterations, 1);
+            assert!(residual > tolerance);
+            assert_eq!(mech.newton().report().residual_norms.len(), 2);
+        }
+        other => panic!("expected NoConvergence, got {other:?}"),
+    }
+    assert!(mech.displacement().iter().all(|&x| x == 0.0), "state kept on failure");
+    let mut bad = gamma.clone();
+    bad[3] = -1.0;
+    assert!(matches!(mech.set_activation(&bad), Err(Error::InvalidParameter { .. })));
+    bad[3] = f64::NAN;
+    assert!(matches!(mech.set_activation(&bad), Err(Error::NonFinite { .. })));
+    assert!(matches!(mech.set_activation(&gamma[1..]), Err(Error::ShapeMismatch { .. })));
+}
