@@ -18,6 +18,8 @@ enum Command {
     Cell(cli::cell::Args),
     /// Time a rigid-tissue run from given NPY fields and write the final fields.
     Rigid(cli::rigid::Args),
+    /// Quasi-static deformation of the tissue for one potential map.
+    Mech(cli::mech::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -25,6 +27,7 @@ fn main() -> std::process::ExitCode {
     let result: cardiomech::Result<()> = match cli.command {
         Command::Cell(args) => cli::cell::run(args),
         Command::Rigid(args) => cli::rigid::run(args),
+        Command::Mech(args) => cli::mech::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
