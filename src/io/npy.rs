@@ -184,10 +184,7 @@ fn parse_shape(text: &str) -> std::result::Result<Vec<usize>, String> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| format!("bad NPY shape {text}"))
-        })
+        .map(|s| s.parse::<usize>().map_err(|_| format!("bad NPY shape {text}")))
         .collect()
 }
 
