@@ -18,10 +18,12 @@
 //! | [`constitutive`] | strain energies and the active-strain composition |
 //! | [`mechanics`] | the periodic quasi-static solver |
 //! | [`io`] | NPY, checkpoints, pictures |
+//! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
 //!
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod constitutive;
 pub mod electrics;
 pub mod error;

@@ -13,11 +13,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Correlation analysis and classification of a stack of potential maps (NPY).
+    Analyze(cli::analyze::Args),
+}
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: cardiomech::Result<()> = match cli.command {};
+    let result: cardiomech::Result<()> = match cli.command {
+        Command::Analyze(args) => cli::analyze::run(args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

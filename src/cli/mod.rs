@@ -1,1 +1,3 @@
 //! Subcommands of the `cardiomech` program, one module each.
+
+pub mod analyze;

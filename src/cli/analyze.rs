@@ -1,0 +1,97 @@
+//! `cardiomech analyze FRAMES.npy`: the paper's correlation analysis on a user's own
+//! stack of potential maps (any simulator), frame 0 the reference.
+
+use std::path::{Path, PathBuf};
+
+use cardiomech::analysis::{AnalysisConfig, CmaxTrace, Correlation};
+use cardiomech::error::{ensure_positive, Error, Result};
+use cardiomech::io::npy;
+use cardiomech::Grid;
+
+/// Correlate every frame of a stack with the first and classify the spiral.
+#[derive(clap::Args)]
+pub struct Args {
+    /// NPY stack of maps, shape (T, ny, nx), float64 or float32, C order; frame 0 is the
+    /// reference.
+    frames: PathBuf,
+    /// Output folder for cmax.csv and summary.json (created if missing).
+    #[arg(long, default_value = "out/analyze")]
+    out: PathBuf,
+    /// Time between consecutive frames.
+    #[arg(long, default_value_t = 1.0)]
+    dt: f64,
+    /// Use the mean-removed (Pearson) correlation instead of the paper's eq. (32).
+    #[arg(long)]
+    mean_removed: bool,
+}
+
+/// Runs the analysis and writes `cmax.csv` and `summary.json` into `--out`.
+pub fn run(args: Args) -> Result<()> {
+    let dt = ensure_positive("dt", args.dt)?;
+    let stack = npy::read(&args.frames)?;
+    let (count, ny, nx) = stack_shape(&args.frames, &stack.shape)?;
+    let frame_len = nx * ny;
+    check_frames_finite(&args.frames, &stack.data, nx, frame_len)?;
+    let grid = Grid::try_new(nx, ny, 1.0, [0.0, 0.0])?;
+    let config = AnalysisConfig {
+        correlation: if args.mean_removed {
+            Correlation::MeanRemoved
+        } else {
+            Correlation::Paper
+        },
+        ..AnalysisConfig::default()
+    };
+    let mut frames = stack.data.chunks_exact(frame_len);
+    let reference = frames.next().expect("the stack has at least one frame");
+    let mut trace = CmaxTrace::try_new(&grid, reference, &config)?;
+    trace.reserve(count);
+    for (k, frame) in std::iter::once(reference).chain(frames).enumerate() {
+        trace.record(k as f64 * dt, frame)?;
+    }
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
+    trace.write_csv(args.out.join("cmax.csv"))?;
+    let summary = trace.summary()?;
+    let json = serde_json::to_string_pretty(&summary).expect("the summary serialises");
+    let summary_path = args.out.join("summary.json");
+    std::fs::write(&summary_path, json + "\n").map_err(|e| Error::io(&summary_path, e))?;
+    println!(
+        "{count} frames ({ny} x {nx}), {} correlation: {} ({} cycles); wrote {}/cmax.csv and summary.json",
+        config.correlation.label(),
+        summary.indicators.classification,
+        summary.indicators.cycles,
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// `(T, ny, nx)` of a non-empty rank-3 stack.
+fn stack_shape(path: &Path, shape: &[usize]) -> Result<(usize, usize, usize)> {
+    match *shape {
+        [count, ny, nx] if count > 0 && ny > 0 && nx > 0 => Ok((count, ny, nx)),
+        _ => Err(Error::format(
+            path,
+            format!(
+                "expected a non-empty stack of maps of shape (T, ny, nx), found shape {shape:?}"
+            ),
+        )),
+    }
+}
+
+/// Names the frame and node of the first NaN or infinity.
+fn check_frames_finite(path: &Path, data: &[f64], nx: usize, frame_len: usize) -> Result<()> {
+    match data.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => {
+            let (frame, node) = (index / frame_len, index % frame_len);
+            Err(Error::format(
+                path,
+                format!(
+                    "frame {frame} holds a non-finite value {} at node (j = {}, i = {})",
+                    data[index],
+                    node / nx,
+                    node % nx
+                ),
+            ))
+        }
+    }
+}
