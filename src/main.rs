@@ -20,6 +20,8 @@ enum Command {
     Rigid(cli::rigid::Args),
     /// Quasi-static deformation of the tissue for one potential map.
     Mech(cli::mech::Args),
+    /// Correlation analysis and classification of a stack of potential maps (NPY).
+    Analyze(cli::analyze::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -28,6 +30,7 @@ fn main() -> std::process::ExitCode {
         Command::Cell(args) => cli::cell::run(args),
         Command::Rigid(args) => cli::rigid::run(args),
         Command::Mech(args) => cli::mech::run(args),
+        Command::Analyze(args) => cli::analyze::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

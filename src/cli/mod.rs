@@ -3,3 +3,4 @@
 pub mod cell;
 pub mod rigid;
 pub mod mech;
+pub mod analyze;
