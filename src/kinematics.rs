@@ -3,8 +3,13 @@
 //! `F = Fe Fo` with the active part `Fo = I + gamma(v) n ⊗ n` along the unit fibre
 //! direction `n(X)`, `Jo = det Fo = 1 + gamma`. The stretch invariant that drives the
 //! stretch-activated current is `Ic = |F n|^2` (eq. (17)).
+//!
+//! The activation law `gamma(v)` is swappable through [`ActivationLaw`]: the paper's
+//! [`LinearActivation`] (eq. (15)) and the saturating [`SaturatingActivation`], which
+//! keeps `gamma > -1` for every potential.
 
 use crate::constitutive::{Mat2, Vec2};
+use crate::error::{ensure_positive, Error, Result};
 
 /// `Fo = I + gamma n ⊗ n` (eq. (4)). `n` must be a unit vector.
 #[inline]
@@ -52,6 +57,9 @@ pub trait ActivationLaw: Send + Sync {
 }
 
 /// The paper's linear law `gamma = -beta v` (eq. (15)).
+///
+/// `gamma > -1` holds only while `beta v < 1`; for `v` in `[0, 1]` (the Aliev–Panfilov
+/// range) this needs `beta < 1`. [`SaturatingActivation`] has no such restriction.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinearActivation {
     /// Contraction ratio `beta` (paper: 0.05 ... 0.45).
@@ -62,5 +70,138 @@ impl ActivationLaw for LinearActivation {
     #[inline]
     fn gamma(&self, v: f64) -> f64 {
         -self.beta * v
+    }
+}
+
+/// A smooth saturating law `gamma = -gamma_max tanh(beta v / gamma_max)`.
+///
+/// It agrees with the paper's [`LinearActivation`] to first order at rest
+/// (`gamma'(0) = -beta`, `gamma = -beta v + O(v^3)`) and saturates at `-gamma_max`
+/// for large potentials, so `|gamma| <= gamma_max < 1` and `Jo = 1 + gamma > 0` for
+/// every `v`. Both parameters are dimensionless (`v` is the normalised potential).
+///
+/// Construct it with [`SaturatingActivation::try_new`], which checks the parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "SaturatingActivationParams")]
+pub struct SaturatingActivation {
+    beta: f64,
+    gamma_max: f64,
+}
+
+/// Unchecked parameters of [`SaturatingActivation`], as read from a configuration.
+#[derive(serde::Deserialize)]
+struct SaturatingActivationParams {
+    beta: f64,
+    gamma_max: f64,
+}
+
+impl TryFrom<SaturatingActivationParams> for SaturatingActivation {
+    type Error = Error;
+
+    fn try_from(p: SaturatingActivationParams) -> Result<Self> {
+        Self::try_new(p.beta, p.gamma_max)
+    }
+}
+
+impl SaturatingActivation {
+    /// The law with initial slope `-beta` and saturation `-gamma_max`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `beta > 0` (finite) and `0 < gamma_max < 1`
+    /// (which is what guarantees `gamma > -1` for every potential).
+    pub fn try_new(beta: f64, gamma_max: f64) -> Result<Self> {
+        ensure_positive("beta", beta)?;
+        if !(gamma_max > 0.0 && gamma_max < 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "gamma_max",
+                value: gamma_max,
+                reason: "must lie in (0, 1) so that gamma > -1",
+            });
+        }
+        Ok(Self { beta, gamma_max })
+    }
+
+    /// Initial slope `beta = -gamma'(0)`.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+
+    /// Saturation level `gamma_max = -lim gamma(v)` as `v -> infinity`.
+    pub fn gamma_max(&self) -> f64 {
+        self.gamma_max
+    }
+}
+
+impl ActivationLaw for SaturatingActivation {
+    #[inline]
+    fn gamma(&self, v: f64) -> f64 {
+        -self.gamma_max * (self.beta * v / self.gamma_max).tanh()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturating_law_matches_linear_law_to_third_order_at_rest() {
+        let (beta, gamma_max) = (0.3, 0.4);
+        let law = SaturatingActivation::try_new(beta, gamma_max).unwrap();
+        let linear = LinearActivation { beta };
+        // tanh x = x - x^3/3 + O(x^5)  =>  gamma = -beta v + beta^3 v^3 / (3 gamma_max^2)
+        for v in [1e-3, 1e-2, 3e-2] {
+            let cubic = beta.powi(3) * v * v * v / (3.0 * gamma_max * gamma_max);
+            let err = law.gamma(v) - (linear.gamma(v) + cubic);
+            assert!(err.abs() < 1e-2 * cubic, "v = {v}: error {err:e}");
+        }
+    }
+
+    #[test]
+    fn saturating_law_keeps_jo_positive_for_any_potential() {
+        let law = SaturatingActivation::try_new(5.0, 0.9).unwrap();
+        for v in [0.0, 0.5, 1.0, 10.0, 1e6] {
+            let g = law.gamma(v);
+            assert!(
+                (-0.9..=0.0).contains(&g) && active_jacobian(g) > 0.0,
+                "gamma({v}) = {g}"
+            );
+        }
+        assert!((law.gamma(1e6) + 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn saturating_law_rejects_bad_parameters() {
+        for (beta, gamma_max) in [
+            (0.0, 0.5),
+            (-1.0, 0.5),
+            (f64::NAN, 0.5),
+            (0.2, 1.0),
+            (0.2, 0.0),
+            (0.2, f64::NAN),
+        ] {
+            assert!(matches!(
+                SaturatingActivation::try_new(beta, gamma_max),
+                Err(Error::InvalidParameter { .. })
+            ));
+        }
+    }
+
+    #[test]
+    fn saturating_law_deserialisation_is_validated() {
+        let ok: SaturatingActivation =
+            serde_json::from_str(r#"{"beta": 0.2, "gamma_max": 0.5}"#).unwrap();
+        assert_eq!(ok, SaturatingActivation::try_new(0.2, 0.5).unwrap());
+        let bad =
+            serde_json::from_str::<SaturatingActivation>(r#"{"beta": 0.2, "gamma_max": 1.5}"#);
+        assert!(bad.is_err());
+    }
+
+    #[test]
+    fn active_deformation_inverse_is_the_inverse() {
+        let n = Vec2::new(0.6, 0.8);
+        let g = -0.3;
+        let prod = active_deformation(g, &n) * active_deformation_inverse(g, &n);
+        assert!((prod - Mat2::identity()).norm() < 1e-15);
+        assert!((active_deformation(g, &n).determinant() - active_jacobian(g)).abs() < 1e-15);
     }
 }

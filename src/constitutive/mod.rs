@@ -13,6 +13,15 @@
 
 use nalgebra::{Matrix2, Matrix4, Vector2};
 
+pub mod active_stress;
+pub mod holzapfel_ogden;
+pub mod rank_one;
+#[cfg(feature = "proptest-strategies")]
+pub mod strategies;
+
+pub use active_stress::ActiveStress;
+pub use holzapfel_ogden::HolzapfelOgden;
+
 /// A 2x2 real matrix (deformation gradients, stresses).
 pub type Mat2 = Matrix2<f64>;
 /// A 2-vector (fibre directions, displacements).

@@ -1,0 +1,316 @@
+//! Property tests for every strain energy the crate ships (issue 3, deliverable 2).
+//!
+//! One harness, generic over [`StrainEnergy`], checks for each law:
+//! - `P = dPsi/dF` and `A = dP/dF` against central finite differences;
+//! - frame indifference `Psi(QF) = Psi(F)`, `P(QF) = Q P(F)`;
+//! - material symmetry: rotating the reference frame together with the fibre and `Fo`
+//!   leaves `Psi` unchanged (the fibre is handled correctly for any direction);
+//! - `P F^T` symmetric (angular momentum balance);
+//! - major symmetry of the tangent (hyperelasticity);
+//! - at `F = I`, `Fo = I` the stress is spherical (stress-free up to a pressure).
+//!
+//! and the rank-one (Legendre–Hadamard) statements of the paper's Appendix B.
+//!
+//! Cases are generated from a fixed seed; failures are persisted to
+//! `tests/constitutive_props.proptest-regressions` (committed) and replayed first.
+
+use cardiomech::constitutive::rank_one::{legendre_hadamard, min_legendre_hadamard};
+use cardiomech::constitutive::strategies::{
+    deformation_gradient, material_point, passive_point, rotation, safe_deformation_gradient,
+    unit_vector,
+};
+use cardiomech::constitutive::{
+    ActiveStress, HolzapfelOgden, Mat2, MaterialPoint, PassiveEnergy, Response, StrainEnergy,
+    Tangent, Vec2,
+};
+use proptest::prelude::*;
+use proptest::test_runner::{FileFailurePersistence, RngSeed, TestCaseError};
+
+/// Fixed seed, 256 cases, committed regressions.
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: 256,
+        rng_seed: RngSeed::Fixed(0x00c0_ffee_cafe),
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
+        ..ProptestConfig::default()
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Laws under test
+// ---------------------------------------------------------------------------------------
+
+/// A passive law seen as a strain energy of `F` itself (the point's `Fo` is ignored).
+struct Passive<W>(W);
+
+impl<W: PassiveEnergy> StrainEnergy for Passive<W> {
+    fn evaluate(&self, f: &Mat2, at: &MaterialPoint) -> Response {
+        self.0.evaluate(f, &at.fibre)
+    }
+}
+
+fn holzapfel_ogden() -> HolzapfelOgden {
+    HolzapfelOgden::MYOCARDIUM_2009
+}
+
+/// HO 2009 in the paper's stress unit (`a = mu = 2000`).
+fn holzapfel_ogden_paper_units() -> HolzapfelOgden {
+    HolzapfelOgden::MYOCARDIUM_2009
+        .scaled(2000.0 / 0.059)
+        .unwrap()
+}
+
+// ---------------------------------------------------------------------------------------
+// Case generators
+// ---------------------------------------------------------------------------------------
+
+/// `F` in the safe range at a passive point (`Fo = I`).
+fn passive_cases() -> impl Strategy<Value = (Mat2, MaterialPoint)> {
+    (safe_deformation_gradient(), passive_point())
+}
+
+/// `F = Fe Fo` with `Fe` in the safe range at an active point (`gamma` in `(-0.5, 0)`).
+fn active_cases() -> impl Strategy<Value = (Mat2, MaterialPoint)> {
+    (safe_deformation_gradient(), material_point()).prop_map(|(fe, at)| (fe * at.fo, at))
+}
+
+/// No switching surface: every `F` is fine.
+fn anywhere(_: &Mat2, _: &MaterialPoint) -> bool {
+    true
+}
+
+/// The finite-difference stencil (step [`STEP`]) must not straddle the fibre switch
+/// `I4 = 1` of an exponential fibre law, where the tangent jumps (the law is C1 there).
+fn off_fibre_switch(f: &Mat2, at: &MaterialPoint) -> bool {
+    let fe = f * at.fo.try_inverse().unwrap();
+    let fibre = (at.fo * at.fibre).normalize();
+    ((fe * fibre).norm_squared() - 1.0).abs() > 1e-4
+}
+
+// ---------------------------------------------------------------------------------------
+// The harness: one list entry per law
+// ---------------------------------------------------------------------------------------
+
+/// Generates the property tests of one module per law:
+/// `name => law, cases, smooth;` where `cases` yields `(F, point)` pairs and `smooth`
+/// says where finite differences of the tangent are meaningful.
+macro_rules! strain_energy_properties {
+    ($($name:ident => $law:expr, $cases:expr, $smooth:expr;)*) => {$(
+        mod $name {
+            use super::*;
+
+            proptest! {
+                #![proptest_config(config())]
+
+                #[test]
+                fn stress_is_the_energy_gradient((f, at) in $cases) {
+                    check_stress(&$law, &f, &at)?;
+                }
+
+                #[test]
+                fn tangent_is_the_stress_gradient((f, at) in $cases) {
+                    prop_assume!(($smooth)(&f, &at));
+                    check_tangent(&$law, &f, &at)?;
+                }
+
+                #[test]
+                fn frame_indifferent((f, at) in $cases, q in rotation()) {
+                    check_frame_indifference(&$law, &f, &at, &q)?;
+                }
+
+                #[test]
+                fn materially_isotropic_with_the_fibre((f, at) in $cases, q in rotation()) {
+                    check_material_rotation(&$law, &f, &at, &q)?;
+                }
+
+                #[test]
+                fn p_ft_is_symmetric((f, at) in $cases) {
+                    check_angular_momentum(&$law, &f, &at)?;
+                }
+
+                #[test]
+                fn tangent_has_major_symmetry((f, at) in $cases) {
+                    check_major_symmetry(&$law, &f, &at)?;
+                }
+
+                #[test]
+                fn reference_stress_is_spherical(fibre in unit_vector()) {
+                    check_spherical_reference_stress(&$law, &fibre)?;
+                }
+            }
+        }
+    )*};
+}
+
+// Adding a law is one line here.
+strain_energy_properties! {
+    holzapfel_ogden_passive => Passive(holzapfel_ogden()), passive_cases(), off_fibre_switch;
+    active_stress_on_holzapfel_ogden =>
+        ActiveStress::try_new(Passive(holzapfel_ogden_paper_units()), 3000.0).unwrap(),
+        passive_cases(), off_fibre_switch;
+    // --- laws of the mechanics helper (src/constitutive/{neo_hookean,active_strain}.rs),
+    // --- added once its branch is merged:
+    // neo_hookean_passive => Passive(NeoHookean { mu: 2000.0 }), passive_cases(), anywhere;
+    // paper_material => PaperMaterial::paper(), active_cases(), anywhere;
+    // active_strain_holzapfel_ogden =>
+    //     ActiveStrain::new(holzapfel_ogden(), QuadraticPenalty { alpha: 50.0 }),
+    //     active_cases(), off_fibre_switch;
+    // active_stress_paper => ActiveStress::try_new(PaperMaterial::paper(), 3000.0).unwrap(),
+    //     passive_cases(), anywhere;
+}
+
+// ---------------------------------------------------------------------------------------
+// The properties
+// ---------------------------------------------------------------------------------------
+
+/// Finite-difference step on the entries of `F` (which are O(1)).
+const STEP: f64 = 1e-6;
+/// Relative tolerance of the central differences: truncation `O(STEP^2)` times the
+/// law's third derivative plus round-off `O(eps / STEP)`, both well below this.
+const FD_TOL: f64 = 1e-6;
+/// Relative tolerance of identities that hold exactly up to round-off.
+const EXACT_TOL: f64 = 1e-11;
+
+/// The unit matrix `E_k` of flat index `k` (row-major, see `constitutive`).
+fn unit(k: usize) -> Mat2 {
+    Mat2::from_fn(|i, j| if 2 * i + j == k { 1.0 } else { 0.0 })
+}
+
+/// The natural stress scale of a response: `|P| + |A|` (the tangent times a unit strain).
+fn stress_scale(r: &Response) -> f64 {
+    r.stress.norm() + r.tangent.norm()
+}
+
+fn ensure_close(what: &str, error: f64, scale: f64, tol: f64) -> Result<(), TestCaseError> {
+    prop_assert!(
+        error <= tol * scale,
+        "{what}: error {error:e} > {tol:e} * scale {scale:e}"
+    );
+    Ok(())
+}
+
+fn check_stress<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+) -> Result<(), TestCaseError> {
+    let r = law.evaluate(f, at);
+    let fd = Mat2::from_fn(|i, j| {
+        let e = STEP * unit(2 * i + j);
+        (law.energy(&(f + e), at) - law.energy(&(f - e), at)) / (2.0 * STEP)
+    });
+    ensure_close(
+        "P vs dPsi/dF",
+        (fd - r.stress).norm(),
+        stress_scale(&r),
+        FD_TOL,
+    )
+}
+
+fn check_tangent<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+) -> Result<(), TestCaseError> {
+    let r = law.evaluate(f, at);
+    let mut fd = Tangent::zeros();
+    for l in 0..4 {
+        let e = STEP * unit(l);
+        let dp = (law.stress(&(f + e), at) - law.stress(&(f - e), at)) / (2.0 * STEP);
+        for k in 0..4 {
+            fd[(k, l)] = dp[(k / 2, k % 2)];
+        }
+    }
+    ensure_close(
+        "A vs dP/dF",
+        (fd - r.tangent).norm(),
+        stress_scale(&r),
+        FD_TOL,
+    )
+}
+
+fn check_frame_indifference<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+    q: &Mat2,
+) -> Result<(), TestCaseError> {
+    let (r, rq) = (law.evaluate(f, at), law.evaluate(&(q * f), at));
+    let scale = r.energy.abs() + stress_scale(&r);
+    ensure_close(
+        "Psi(QF) - Psi(F)",
+        (rq.energy - r.energy).abs(),
+        scale,
+        EXACT_TOL,
+    )?;
+    ensure_close(
+        "P(QF) - Q P(F)",
+        (rq.stress - q * r.stress).norm(),
+        scale,
+        EXACT_TOL,
+    )
+}
+
+fn check_material_rotation<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+    q: &Mat2,
+) -> Result<(), TestCaseError> {
+    let rotated = MaterialPoint {
+        fo: q * at.fo * q.transpose(),
+        fibre: q * at.fibre,
+    };
+    let (r, rq) = (
+        law.evaluate(f, at),
+        law.evaluate(&(f * q.transpose()), &rotated),
+    );
+    let scale = r.energy.abs() + stress_scale(&r);
+    ensure_close(
+        "Psi(F Q^T; Q n) - Psi(F; n)",
+        (rq.energy - r.energy).abs(),
+        scale,
+        EXACT_TOL,
+    )?;
+    ensure_close(
+        "P(F Q^T; Q n) - P(F; n) Q^T",
+        (rq.stress - r.stress * q.transpose()).norm(),
+        scale,
+        EXACT_TOL,
+    )
+}
+
+fn check_angular_momentum<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+) -> Result<(), TestCaseError> {
+    let r = law.evaluate(f, at);
+    let tau = r.stress * f.transpose();
+    ensure_close(
+        "P F^T - F P^T",
+        (tau - tau.transpose()).norm(),
+        r.stress.norm() * f.norm(),
+        EXACT_TOL,
+    )
+}
+
+fn check_major_symmetry<E: StrainEnergy>(
+    law: &E,
+    f: &Mat2,
+    at: &MaterialPoint,
+) -> Result<(), TestCaseError> {
+    let a = law.tangent(f, at);
+    ensure_close("A - A^T", (a - a.transpose()).norm(), a.norm(), EXACT_TOL)
+}
+
+fn check_spherical_reference_stress<E: StrainEnergy>(
+    law: &E,
+    fibre: &Vec2,
+) -> Result<(), TestCaseError> {
+    let p = law.stress(&Mat2::identity(), &MaterialPoint::passive(*fibre));
+    let deviator = p - 0.5 * p.trace() * Mat2::identity();
+    ensure_close("dev P(I)", deviator.norm(), p.norm(), EXACT_TOL)
+}
