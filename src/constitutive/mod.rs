@@ -13,14 +13,18 @@
 
 use nalgebra::{Matrix2, Matrix4, Vector2};
 
+pub mod active_strain;
 pub mod active_stress;
 pub mod holzapfel_ogden;
+pub mod neo_hookean;
 pub mod rank_one;
 #[cfg(feature = "proptest-strategies")]
 pub mod strategies;
 
+pub use active_strain::{ActiveStrain, PaperMaterial};
 pub use active_stress::ActiveStress;
 pub use holzapfel_ogden::HolzapfelOgden;
+pub use neo_hookean::{NeoHookean, QuadraticPenalty};
 
 /// A 2x2 real matrix (deformation gradients, stresses).
 pub type Mat2 = Matrix2<f64>;
