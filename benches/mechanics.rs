@@ -25,7 +25,10 @@ fn grid(n: usize) -> Grid {
 }
 
 fn gamma(g: &Grid, phase: f64) -> Vec<f64> {
-    spiral_potential(g, 0.4 * g.extent()[0], phase).iter().map(|v| -BETA * v).collect()
+    spiral_potential(g, 0.4 * g.extent()[0], phase)
+        .iter()
+        .map(|v| -BETA * v)
+        .collect()
 }
 
 fn solver(n: usize, kind: LinearSolverKind) -> QuasiStatic<PaperMaterial> {
@@ -33,7 +36,13 @@ fn solver(n: usize, kind: LinearSolverKind) -> QuasiStatic<PaperMaterial> {
         linear_solver: kind,
         ..NewtonOptions::default()
     };
-    let mut mech = QuasiStatic::try_new(grid(n), PaperMaterial::paper(), FibreField::paper(), options).unwrap();
+    let mut mech = QuasiStatic::try_new(
+        grid(n),
+        PaperMaterial::paper(),
+        FibreField::paper(),
+        options,
+    )
+    .unwrap();
     mech.set_activation(&gamma(&grid(n), 0.0)).unwrap();
     mech.solve().unwrap();
     mech
@@ -50,7 +59,9 @@ fn kernels(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("assembly", n), |b| {
             b.iter(|| asm.assemble(problem, u).unwrap())
         });
-        let rhs: Vec<f64> = (0..u.len()).map(|k| ((k * 7919) % 101) as f64 - 50.0).collect();
+        let rhs: Vec<f64> = (0..u.len())
+            .map(|k| ((k * 7919) % 101) as f64 - 50.0)
+            .collect();
         let mut rhs = rhs;
         cardiomech::mechanics::linear::remove_mean(&mut rhs);
         let mut chol = PinnedCholesky::try_new(&asm).unwrap();

@@ -14,8 +14,8 @@
 //! Run: `cargo run --release --example custom_energy`
 
 use cardiomech::constitutive::{
-    ActiveStrain, Mat2, MaterialPoint, PaperMaterial, PassiveEnergy, QuadraticPenalty,
-    Response, StrainEnergy, Tangent, Vec2,
+    ActiveStrain, Mat2, MaterialPoint, PaperMaterial, PassiveEnergy, QuadraticPenalty, Response,
+    StrainEnergy, Tangent, Vec2,
 };
 use cardiomech::mechanics::synthetic::spiral_potential;
 use cardiomech::mechanics::{FibreField, NewtonOptions, QuasiStatic};
@@ -53,7 +53,8 @@ fn stress_consistency(psi: &impl StrainEnergy, f: &Mat2, at: &MaterialPoint) -> 
 }
 
 fn solve(name: &str, energy: impl StrainEnergy, grid: Grid, gamma: &[f64]) -> Result<()> {
-    let mut mech = QuasiStatic::try_new(grid, energy, FibreField::paper(), NewtonOptions::default())?;
+    let mut mech =
+        QuasiStatic::try_new(grid, energy, FibreField::paper(), NewtonOptions::default())?;
     mech.set_activation(gamma)?;
     let report = mech.solve()?.clone();
     let stats = mech.jacobian_stats();
@@ -70,18 +71,29 @@ fn solve(name: &str, energy: impl StrainEnergy, grid: Grid, gamma: &[f64]) -> Re
 
 fn main() -> Result<()> {
     let demiray = ActiveStrain::new(
-        Demiray { a: PaperMaterial::PAPER_MU, b: 2.0 },
-        QuadraticPenalty { alpha: PaperMaterial::PAPER_ALPHA },
+        Demiray {
+            a: PaperMaterial::PAPER_MU,
+            b: 2.0,
+        },
+        QuadraticPenalty {
+            alpha: PaperMaterial::PAPER_ALPHA,
+        },
     );
     let at = MaterialPoint {
         fo: cardiomech::kinematics::active_deformation(-0.2, &Vec2::new(1.0, 0.0)),
         fibre: Vec2::new(1.0, 0.0),
     };
     let f = Mat2::new(1.05, 0.1, -0.05, 0.93);
-    println!("user energy: |P - FD(Psi)| / |P| = {:.1e}", stress_consistency(&demiray, &f, &at));
+    println!(
+        "user energy: |P - FD(Psi)| / |P| = {:.1e}",
+        stress_consistency(&demiray, &f, &at)
+    );
 
     let grid = Grid::paper_electrical().coarsen(4)?;
-    let gamma: Vec<f64> = spiral_potential(&grid, 80.0, 0.0).iter().map(|v| -0.2 * v).collect();
+    let gamma: Vec<f64> = spiral_potential(&grid, 80.0, 0.0)
+        .iter()
+        .map(|v| -0.2 * v)
+        .collect();
     solve("neo-Hookean", PaperMaterial::paper(), grid, &gamma)?;
     solve("Demiray b=2", demiray, grid, &gamma)
 }

@@ -107,7 +107,9 @@ pub enum Error {
         tolerance: f64,
     },
     /// The deformation inverted an element (J <= 0).
-    #[error("mechanics: inverted element, J = {jacobian:.4e} <= 0 at mechanics node (I = {i}, J = {j})")]
+    #[error(
+        "mechanics: inverted element, J = {jacobian:.4e} <= 0 at mechanics node (I = {i}, J = {j})"
+    )]
     InvertedElement {
         /// The Jacobian determinant found.
         jacobian: f64,

@@ -102,7 +102,7 @@ impl Grid {
     /// [`Error::ShapeMismatch`] if `factor` is zero or does not divide both sides;
     /// [`Error::GridTooSmall`] if the result is too small.
     pub fn coarsen(&self, factor: usize) -> Result<Self> {
-        if factor == 0 || self.nx % factor != 0 || self.ny % factor != 0 {
+        if factor == 0 || !self.nx.is_multiple_of(factor) || !self.ny.is_multiple_of(factor) {
             return Err(Error::ShapeMismatch {
                 what: "grid coarsening",
                 expected: format!("a factor dividing {} and {}", self.nx, self.ny),

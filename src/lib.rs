@@ -23,9 +23,10 @@
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
 #![warn(missing_docs)]
 
-pub mod conduction;
 pub mod analysis;
+pub mod conduction;
 pub mod constitutive;
+pub mod coupled;
 pub mod electrics;
 pub mod error;
 pub mod fd;
@@ -34,6 +35,7 @@ pub mod io;
 pub mod ionic;
 pub mod kinematics;
 pub mod mechanics;
+pub mod study;
 pub mod transfer;
 
 pub use error::{Error, Result};

@@ -22,6 +22,12 @@ enum Command {
     Mech(cli::mech::Args),
     /// Correlation analysis and classification of a stack of potential maps (NPY).
     Analyze(cli::analyze::Args),
+    /// Rigid pre-run to T = 600: the spiral pair shared by every coupled run.
+    Init(cli::init::Args),
+    /// One coupled electromechanical run with its correlation analysis.
+    Run(cli::run::Args),
+    /// Print the complete default configuration.
+    Config(cli::config::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -31,6 +37,9 @@ fn main() -> std::process::ExitCode {
         Command::Rigid(args) => cli::rigid::run(args),
         Command::Mech(args) => cli::mech::run(args),
         Command::Analyze(args) => cli::analyze::run(args),
+        Command::Init(args) => cli::init::run(args),
+        Command::Run(args) => cli::run::run(args),
+        Command::Config(args) => cli::config::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

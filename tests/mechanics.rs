@@ -23,9 +23,13 @@ fn options(kind: LinearSolverKind) -> NewtonOptions {
 }
 
 fn solve(grid: Grid, gamma: &[f64], kind: LinearSolverKind) -> (Vec<f64>, usize) {
-    let mut mech =
-        QuasiStatic::try_new(grid, PaperMaterial::paper(), FibreField::paper(), options(kind))
-            .unwrap();
+    let mut mech = QuasiStatic::try_new(
+        grid,
+        PaperMaterial::paper(),
+        FibreField::paper(),
+        options(kind),
+    )
+    .unwrap();
     mech.set_activation(gamma).unwrap();
     let iterations = mech.solve().unwrap().iterations;
     (mech.displacement().to_vec(), iterations)
@@ -76,7 +80,8 @@ fn exact_1d(gamma: impl Fn(f64) -> f64, x_nodes: &[f64]) -> Vec<f64> {
 
 #[test]
 fn activation_along_x_only_converges_to_the_1d_solution() {
-    let gamma = |x: f64| -0.2 * (0.5 + 0.5 * (TAU * x / L).cos()) - 0.05 * (2.0 * TAU * x / L).sin();
+    let gamma =
+        |x: f64| -0.2 * (0.5 + 0.5 * (TAU * x / L).cos()) - 0.05 * (2.0 * TAU * x / L).sin();
     let mut errors = Vec::new();
     for nx in [16, 32, 64] {
         let g = grid(nx, 4);
@@ -107,8 +112,14 @@ fn manufactured(x: f64, y: f64) -> (Vec2, [[f64; 2]; 2]) {
         b * (k * x + 2.0 * k * y).cos(),
     );
     let grad = [
-        [a * k * (k * x).cos() * (k * y).cos(), -a * k * (k * x).sin() * (k * y).sin()],
-        [-b * k * (k * x + 2.0 * k * y).sin(), -2.0 * b * k * (k * x + 2.0 * k * y).sin()],
+        [
+            a * k * (k * x).cos() * (k * y).cos(),
+            -a * k * (k * x).sin() * (k * y).sin(),
+        ],
+        [
+            -b * k * (k * x + 2.0 * k * y).sin(),
+            -2.0 * b * k * (k * x + 2.0 * k * y).sin(),
+        ],
     ];
     (u, grad)
 }
@@ -165,7 +176,11 @@ fn manufactured_solution_converges_at_second_order() {
             })
             .collect();
         cardiomech::mechanics::linear::remove_mean(&mut exact);
-        let err = u.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = u
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         errors.push(err);
     }
     let p = orders(&errors);
@@ -180,7 +195,8 @@ fn newton_converges_quadratically() {
     let gamma: Vec<f64> = v.iter().map(|v| -0.3 * v).collect();
     let mut opts = options(LinearSolverKind::Cholesky);
     opts.residual_tolerance = 1e-13;
-    let mut mech = QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
+    let mut mech =
+        QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
     mech.set_activation(&gamma).unwrap();
     let r = mech.solve().unwrap().residual_norms.clone();
     eprintln!("residuals {r:?}");
@@ -193,7 +209,11 @@ fn newton_converges_quadratically() {
     assert!(!asymptotic.is_empty(), "{r:?}");
     for (a, b) in asymptotic {
         assert!(b <= 10.0 * a * a, "not quadratic: {a:e} -> {b:e}");
-        assert!(b.ln() / a.ln() >= 1.8, "order {} ({a:e} -> {b:e})", b.ln() / a.ln());
+        assert!(
+            b.ln() / a.ln() >= 1.8,
+            "order {} ({a:e} -> {b:e})",
+            b.ln() / a.ln()
+        );
     }
 }
 
@@ -227,13 +247,22 @@ fn tangent_null_space_is_exactly_the_translations() {
         }
         assert!((&dense - dense.transpose()).amax() <= 1e-10 * dense.amax());
         let eig = nalgebra::SymmetricEigen::new(dense);
-        let mut lambda: Vec<(f64, usize)> =
-            eig.eigenvalues.iter().copied().enumerate().map(|(i, l)| (l, i)).collect();
+        let mut lambda: Vec<(f64, usize)> = eig
+            .eigenvalues
+            .iter()
+            .copied()
+            .enumerate()
+            .map(|(i, l)| (l, i))
+            .collect();
         lambda.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
         let top = lambda.last().unwrap().0;
         eprintln!("state {state}: smallest {:?}, largest {top}", &lambda[..4]);
         assert!(lambda[0].0.abs() <= 1e-10 * top && lambda[1].0.abs() <= 1e-10 * top);
-        assert!(lambda[2].0 >= 1e-3 * top, "third eigenvalue {}", lambda[2].0);
+        assert!(
+            lambda[2].0 >= 1e-3 * top,
+            "third eigenvalue {}",
+            lambda[2].0
+        );
         // the two null vectors span the translations: each is constant per component
         for &(_, idx) in &lambda[..2] {
             let vec = eig.eigenvectors.column(idx);
@@ -261,7 +290,11 @@ fn cholesky_and_fft_cg_agree_and_results_do_not_depend_on_threads() {
     let (one, two) = (run(1), run(2));
     assert_eq!(one, two);
     let scale = direct.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
-    let diff = direct.iter().zip(&one).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let diff = direct
+        .iter()
+        .zip(&one)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(diff <= 1e-8 * scale, "{diff} vs {scale}");
 }
 
@@ -296,21 +329,38 @@ fn too_few_iterations_and_bad_activations_are_errors() {
         max_iterations: 1,
         ..NewtonOptions::default()
     };
-    let mut mech = QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
+    let mut mech =
+        QuasiStatic::try_new(g, PaperMaterial::paper(), FibreField::paper(), opts).unwrap();
     mech.set_activation(&gamma).unwrap();
     match mech.solve() {
-        Err(Error::NoConvergence { iterations, residual, tolerance }) => {
+        Err(Error::NoConvergence {
+            iterations,
+            residual,
+            tolerance,
+        }) => {
             assert_eq!(iterations, 1);
             assert!(residual > tolerance);
             assert_eq!(mech.newton().report().residual_norms.len(), 2);
         }
         other => panic!("expected NoConvergence, got {other:?}"),
     }
-    assert!(mech.displacement().iter().all(|&x| x == 0.0), "state kept on failure");
+    assert!(
+        mech.displacement().iter().all(|&x| x == 0.0),
+        "state kept on failure"
+    );
     let mut bad = gamma.clone();
     bad[3] = -1.0;
-    assert!(matches!(mech.set_activation(&bad), Err(Error::InvalidParameter { .. })));
+    assert!(matches!(
+        mech.set_activation(&bad),
+        Err(Error::InvalidParameter { .. })
+    ));
     bad[3] = f64::NAN;
-    assert!(matches!(mech.set_activation(&bad), Err(Error::NonFinite { .. })));
-    assert!(matches!(mech.set_activation(&gamma[1..]), Err(Error::ShapeMismatch { .. })));
+    assert!(matches!(
+        mech.set_activation(&bad),
+        Err(Error::NonFinite { .. })
+    ));
+    assert!(matches!(
+        mech.set_activation(&gamma[1..]),
+        Err(Error::ShapeMismatch { .. })
+    ));
 }

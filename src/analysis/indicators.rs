@@ -287,9 +287,7 @@ impl PeakShape {
         let late_intervals = intervals.get(late..).unwrap_or_default().to_vec();
         let values: Vec<f64> = peaks.iter().map(|p| p.1).collect();
         let peak_ratio = match (mean(&values[late..]), mean(&values[..n / 2])) {
-            (Some(late_mean), Some(early_mean)) if early_mean > 0.0 => {
-                Some(late_mean / early_mean)
-            }
+            (Some(late_mean), Some(early_mean)) if early_mean > 0.0 => Some(late_mean / early_mean),
             _ => None,
         };
         Self {
@@ -440,7 +438,10 @@ mod tests {
     #[test]
     fn statistics_match_hand_values() {
         assert_eq!(std_dev(&[1.0, 3.0]), Some(1.0));
-        assert_eq!(least_squares_slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]), Some(2.0));
+        assert_eq!(
+            least_squares_slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]),
+            Some(2.0)
+        );
         assert_eq!(least_squares_slope(&[(0.0, 1.0)]), None);
     }
 

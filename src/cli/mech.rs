@@ -54,7 +54,10 @@ fn read_potential(path: &Path) -> Result<(Grid, Vec<f64>)> {
     let &[ny, nx] = array.shape.as_slice() else {
         return Err(Error::format(
             path,
-            format!("expected a 2D array (ny, nx), found shape {:?}", array.shape),
+            format!(
+                "expected a 2D array (ny, nx), found shape {:?}",
+                array.shape
+            ),
         ));
     };
     let grid = Grid::try_new(nx, ny, 200.0 / nx as f64, [-100.0, -100.0])?;
@@ -64,7 +67,12 @@ fn read_potential(path: &Path) -> Result<(Grid, Vec<f64>)> {
 
 /// The potential at the mechanics nodes by injection, `v[s J, s I]` (temporary: the
 /// transfer module of the coupling will provide a restriction operator).
-fn restrict_by_injection(electrical: &Grid, v: &[f64], mechanics: &Grid, spacing: usize) -> Vec<f64> {
+fn restrict_by_injection(
+    electrical: &Grid,
+    v: &[f64],
+    mechanics: &Grid,
+    spacing: usize,
+) -> Vec<f64> {
     let mut out = Vec::with_capacity(mechanics.len());
     for j in 0..mechanics.ny() {
         for i in 0..mechanics.nx() {
@@ -87,7 +95,8 @@ pub fn run(args: Args) -> Result<()> {
         .map(|v| law.gamma(v))
         .collect();
     let material: PaperMaterial = config.material()?;
-    let mut mech = QuasiStatic::try_new(grid, material, FibreField::paper(), config.newton_options())?;
+    let mut mech =
+        QuasiStatic::try_new(grid, material, FibreField::paper(), config.newton_options())?;
     mech.set_activation(&gamma)?;
     let report = mech.solve()?.clone();
     let stats = mech.jacobian_stats();
@@ -98,8 +107,19 @@ pub fn run(args: Args) -> Result<()> {
         &[grid.ny(), grid.nx(), 2],
         mech.displacement(),
     )?;
-    // deformed-grid PNG (Fig. 1C): one call to `cardiomech::io::plot` goes here once that
-    // module exists, drawing `X + args.amplify * u` over the relaxed lattice.
+    cardiomech::io::plot::deformed_grid(
+        args.out.join("deformed_grid.png"),
+        &grid,
+        mech.displacement(),
+        &cardiomech::io::plot::DeformedGridStyle {
+            labels: cardiomech::io::Labels::titled(format!(
+                "deformed (x{}) over relaxed, beta = {}",
+                args.amplify, args.beta
+            )),
+            amplification: args.amplify,
+            ..Default::default()
+        },
+    )?;
     let summary = serde_json::json!({
         "max_abs_j_minus_1": stats.max_abs_j_minus_1,
         "mean_abs_j_minus_1": stats.mean_abs_j_minus_1,

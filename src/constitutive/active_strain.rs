@@ -24,7 +24,7 @@
 //! `Fo n / |Fo n|` (equal to `n` for the paper's `Fo = I + gamma n ⊗ n`).
 
 use super::{
-    MaterialPoint, Mat2, PassiveEnergy, Response, StrainEnergy, Tangent, Vec2, VolumetricEnergy,
+    Mat2, MaterialPoint, PassiveEnergy, Response, StrainEnergy, Tangent, Vec2, VolumetricEnergy,
 };
 use crate::constitutive::neo_hookean::{NeoHookean, QuadraticPenalty};
 use crate::error::Result;
@@ -72,9 +72,7 @@ impl PaperMaterial {
     /// The paper's material, `mu = 2000`, `alpha = 1200`.
     pub fn paper() -> Self {
         Self::new(
-            NeoHookean {
-                mu: Self::PAPER_MU,
-            },
+            NeoHookean { mu: Self::PAPER_MU },
             QuadraticPenalty {
                 alpha: Self::PAPER_ALPHA,
             },
@@ -126,8 +124,8 @@ impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> 
         let (u, du, d2u) = self.volumetric.evaluate(j);
         let cof = cofactor_flat(f);
         let m = right_multiplication(&g);
-        let stress = jo * passive.stress * g.transpose()
-            + du * Mat2::new(cof[0], cof[1], cof[2], cof[3]);
+        let stress =
+            jo * passive.stress * g.transpose() + du * Mat2::new(cof[0], cof[1], cof[2], cof[3]);
         let tangent = jo * m.transpose() * passive.tangent * m
             + d2u * cof * cof.transpose()
             + du * cofactor_derivative();
@@ -183,7 +181,10 @@ mod tests {
                     - psi.energy(&(f - eps * unit(k)), &at))
                     / (2.0 * eps);
                 let exact = p[(k / 2, k % 2)];
-                assert!((fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()), "{fd} {exact}");
+                assert!(
+                    (fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()),
+                    "{fd} {exact}"
+                );
             }
         }
     }
@@ -202,7 +203,10 @@ mod tests {
                 for k in 0..4 {
                     let fd = dp[(k / 2, k % 2)];
                     let exact = a[(k, l)];
-                    assert!((fd - exact).abs() <= 1e-5 * (1.0 + exact.abs()), "{fd} {exact}");
+                    assert!(
+                        (fd - exact).abs() <= 1e-5 * (1.0 + exact.abs()),
+                        "{fd} {exact}"
+                    );
                 }
             }
         }

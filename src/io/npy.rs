@@ -184,7 +184,10 @@ fn parse_shape(text: &str) -> std::result::Result<Vec<usize>, String> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| format!("bad NPY shape {text}")))
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| format!("bad NPY shape {text}"))
+        })
         .collect()
 }
 
@@ -211,8 +214,8 @@ mod tests {
         assert!(matches!(read(&p), Err(Error::Format { .. })));
         // wrong dtype
         let mut bad = bytes.clone();
-        let s = String::from_utf8_lossy(&bad[..80]).replace("<f8", "<i8");
-        bad[..80].copy_from_slice(s.as_bytes());
+        let at = bad.windows(3).position(|w| w == b"<f8").unwrap();
+        bad[at + 1] = b'i';
         std::fs::write(&p, &bad).unwrap();
         let err = read(&p).unwrap_err().to_string();
         assert!(err.contains("dtype"), "{err}");

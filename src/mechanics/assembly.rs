@@ -156,7 +156,9 @@ impl Assembler {
         match bad {
             None => Ok(()),
             Some((e, c)) => {
-                let (i, j) = lattice.grid().ij(lattice.nearest_corner(e, c.min_jacobian.1));
+                let (i, j) = lattice
+                    .grid()
+                    .ij(lattice.nearest_corner(e, c.min_jacobian.1));
                 Err(Error::InvertedElement {
                     jacobian: c.min_jacobian.0,
                     i,
@@ -221,14 +223,17 @@ impl Assembler {
         let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
         let values = &self.values;
         // K is symmetric, so column `r` of the CSC storage is row `r`.
-        y.par_iter_mut().with_min_len(256).enumerate().for_each(|(r, yr)| {
-            let range = col_ptr[r]..col_ptr[r + 1];
-            *yr = row_idx[range.clone()]
-                .iter()
-                .zip(&values[range])
-                .map(|(&c, &k)| k * x[c])
-                .sum();
-        });
+        y.par_iter_mut()
+            .with_min_len(256)
+            .enumerate()
+            .for_each(|(r, yr)| {
+                let range = col_ptr[r]..col_ptr[r + 1];
+                *yr = row_idx[range.clone()]
+                    .iter()
+                    .zip(&values[range])
+                    .map(|(&c, &k)| k * x[c])
+                    .sum();
+            });
     }
 }
 

@@ -78,7 +78,12 @@ impl PinnedCholesky {
         let mut pinned_slots = Vec::new();
         let mut pinned_diagonal = Vec::new();
         for col in 0..pattern.ncols() {
-            for (slot, &row) in row_idx.iter().enumerate().take(col_ptr[col + 1]).skip(col_ptr[col]) {
+            for (slot, &row) in row_idx
+                .iter()
+                .enumerate()
+                .take(col_ptr[col + 1])
+                .skip(col_ptr[col])
+            {
                 if PINNED_DOFS.contains(&row) || PINNED_DOFS.contains(&col) {
                     if row == col {
                         pinned_diagonal.push(slot);
@@ -110,7 +115,11 @@ impl PinnedCholesky {
     pub fn factorise(&mut self, assembler: &Assembler) -> Result<()> {
         let k = assembler.tangent();
         self.pinned.copy_from_slice(k.val());
-        let diag_scale = self.pinned_diagonal.iter().map(|&s| self.pinned[s]).fold(0.0, f64::max);
+        let diag_scale = self
+            .pinned_diagonal
+            .iter()
+            .map(|&s| self.pinned[s])
+            .fold(0.0, f64::max);
         for &s in &self.pinned_slots {
             self.pinned[s] = 0.0;
         }
@@ -190,7 +199,12 @@ impl SpectralCg {
     ///
     /// # Errors
     /// [`CgFailure`] if CG breaks down or stalls (`x` is then unspecified).
-    pub fn solve(&mut self, assembler: &Assembler, x: &mut [f64], rtol: f64) -> std::result::Result<usize, CgFailure> {
+    pub fn solve(
+        &mut self,
+        assembler: &Assembler,
+        x: &mut [f64],
+        rtol: f64,
+    ) -> std::result::Result<usize, CgFailure> {
         self.preconditioner
             .set_reference(assembler.mean_tangent())
             .map_err(|_| CgFailure::Breakdown)?;
@@ -235,7 +249,9 @@ pub struct LinearSolver {
 
 impl std::fmt::Debug for LinearSolver {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LinearSolver").field("kind", &self.kind).finish_non_exhaustive()
+        f.debug_struct("LinearSolver")
+            .field("kind", &self.kind)
+            .finish_non_exhaustive()
     }
 }
 
@@ -244,7 +260,11 @@ impl LinearSolver {
     ///
     /// # Errors
     /// [`Error::LinearSolver`] if the symbolic factorisation fails.
-    pub fn try_new(kind: LinearSolverKind, lattice: &Lattice, assembler: &Assembler) -> Result<Self> {
+    pub fn try_new(
+        kind: LinearSolverKind,
+        lattice: &Lattice,
+        assembler: &Assembler,
+    ) -> Result<Self> {
         Ok(match kind {
             LinearSolverKind::Cholesky => Self {
                 kind,
@@ -270,7 +290,12 @@ impl LinearSolver {
     ///
     /// # Errors
     /// [`Error::LinearSolver`] if the (pinned) tangent is not positive definite.
-    pub fn solve(&mut self, assembler: &Assembler, x: &mut [f64], rtol: f64) -> Result<LinearStats> {
+    pub fn solve(
+        &mut self,
+        assembler: &Assembler,
+        x: &mut [f64],
+        rtol: f64,
+    ) -> Result<LinearStats> {
         let mut stats = LinearStats::default();
         if let Some(cg) = self.cg.as_mut() {
             match cg.solve(assembler, x, rtol) {
@@ -285,7 +310,10 @@ impl LinearSolver {
         if self.direct.is_none() {
             self.direct = Some(PinnedCholesky::try_new(assembler)?);
         }
-        let direct = self.direct.as_mut().expect("direct solver was just created");
+        let direct = self
+            .direct
+            .as_mut()
+            .expect("direct solver was just created");
         direct.factorise(assembler)?;
         direct.solve(x);
         remove_mean(x);

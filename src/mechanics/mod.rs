@@ -144,7 +144,12 @@ impl<E: StrainEnergy> QuasiStatic<E> {
     ///
     /// # Errors
     /// As [`MechanicsProblem::try_new`] and [`NewtonSolver::try_new`].
-    pub fn try_new(grid: Grid, energy: E, fibres: FibreField, options: NewtonOptions) -> Result<Self> {
+    pub fn try_new(
+        grid: Grid,
+        energy: E,
+        fibres: FibreField,
+        options: NewtonOptions,
+    ) -> Result<Self> {
         let problem = MechanicsProblem::try_new(grid, energy, fibres)?;
         let newton = NewtonSolver::try_new(&problem, options)?;
         Ok(Self {

@@ -116,7 +116,10 @@ impl NewtonSolver {
     /// # Errors
     /// [`Error::InvalidParameter`] for bad options or an energy without stiffness at
     /// `F = I`; [`Error::LinearSolver`] if the symbolic analysis fails.
-    pub fn try_new<E: StrainEnergy>(problem: &MechanicsProblem<E>, options: NewtonOptions) -> Result<Self> {
+    pub fn try_new<E: StrainEnergy>(
+        problem: &MechanicsProblem<E>,
+        options: NewtonOptions,
+    ) -> Result<Self> {
         options.validate()?;
         let lattice = problem.lattice();
         let assembler = Assembler::try_new(lattice)?;
@@ -167,7 +170,11 @@ impl NewtonSolver {
     /// [`Error::NonFiniteResidual`] likewise for a NaN/inf residual;
     /// [`Error::NoConvergence`] after `max_iterations` (the report stays available in
     /// [`NewtonSolver::report`]); [`Error::LinearSolver`] if the tangent is singular.
-    pub fn solve<E: StrainEnergy>(&mut self, problem: &MechanicsProblem<E>, u: &mut [f64]) -> Result<&NewtonReport> {
+    pub fn solve<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &mut [f64],
+    ) -> Result<&NewtonReport> {
         if u.len() != self.step.len() {
             return Err(Error::ShapeMismatch {
                 what: "displacement",
@@ -183,7 +190,11 @@ impl NewtonSolver {
         result.map(|()| &self.report)
     }
 
-    fn iterate<E: StrainEnergy>(&mut self, problem: &MechanicsProblem<E>, u: &mut [f64]) -> Result<()> {
+    fn iterate<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &mut [f64],
+    ) -> Result<()> {
         self.timed_assembly(problem, u)?;
         let mut rho = self.strain_residual(self.assembler.residual());
         if !rho.is_finite() {
@@ -229,7 +240,11 @@ impl NewtonSolver {
 
     /// Backtracks along `step` from `u`; on success `u` and the assembler hold the
     /// accepted state and its strain-equivalent residual is returned.
-    fn line_search<E: StrainEnergy>(&mut self, problem: &MechanicsProblem<E>, u: &mut [f64]) -> Result<f64> {
+    fn line_search<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &mut [f64],
+    ) -> Result<f64> {
         let norm2 = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>().sqrt();
         let current = norm2(self.assembler.residual());
         let mut s = 1.0;
@@ -267,7 +282,11 @@ impl NewtonSolver {
         }))
     }
 
-    fn timed_assembly<E: StrainEnergy>(&mut self, problem: &MechanicsProblem<E>, u: &[f64]) -> Result<()> {
+    fn timed_assembly<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &[f64],
+    ) -> Result<()> {
         let t = Instant::now();
         let result = self.assembler.assemble(problem, u);
         self.report.assembly_time += t.elapsed();

@@ -85,7 +85,8 @@ impl SpectralPreconditioner {
                 for g in 0..GAUSS_POINTS {
                     let mut gh = [C64::new(0.0, 0.0); 2];
                     for (a, [ox, oy]) in CORNERS.into_iter().enumerate() {
-                        let phase = C64::from_polar(1.0, theta[0] * ox as f64 + theta[1] * oy as f64);
+                        let phase =
+                            C64::from_polar(1.0, theta[0] * ox as f64 + theta[1] * oy as f64);
                         let dn = lattice.shape_gradients(g)[a];
                         gh[0] += phase * dn.x;
                         gh[1] += phase * dn.y;
@@ -121,7 +122,8 @@ impl SpectralPreconditioner {
     pub fn set_reference(&mut self, a0: &Tangent) -> Result<()> {
         let a0 = 0.5 * (a0 + a0.transpose());
         let scale = 1.0 / (self.nx * self.ny) as f64;
-        for (k, (&(hxx, hxy, hyy), inv)) in self.geometry.iter().zip(&mut self.inverse).enumerate() {
+        for (k, (&(hxx, hxy, hyy), inv)) in self.geometry.iter().zip(&mut self.inverse).enumerate()
+        {
             if k == 0 {
                 *inv = Block::default();
                 continue;
@@ -159,9 +161,11 @@ impl SpectralPreconditioner {
         for (s, pair) in self.spectrum.iter_mut().zip(r.chunks_exact(2)) {
             *s = C64::new(pair[0], pair[1]);
         }
-        self.row_fwd.process_with_scratch(&mut self.spectrum, &mut self.scratch);
+        self.row_fwd
+            .process_with_scratch(&mut self.spectrum, &mut self.scratch);
         transpose(&self.spectrum, &mut self.transposed, nx, ny);
-        self.col_fwd.process_with_scratch(&mut self.transposed, &mut self.scratch);
+        self.col_fwd
+            .process_with_scratch(&mut self.transposed, &mut self.scratch);
         // transposed[kx * ny + ky] = Z(kx, ky); write W into `spectrum` (same layout)
         for kx in 0..nx {
             for ky in 0..ny {
@@ -176,9 +180,11 @@ impl SpectralPreconditioner {
                 self.spectrum[k] = wx + C64::new(0.0, 1.0) * wy;
             }
         }
-        self.col_inv.process_with_scratch(&mut self.spectrum, &mut self.scratch);
+        self.col_inv
+            .process_with_scratch(&mut self.spectrum, &mut self.scratch);
         transpose(&self.spectrum, &mut self.transposed, ny, nx);
-        self.row_inv.process_with_scratch(&mut self.transposed, &mut self.scratch);
+        self.row_inv
+            .process_with_scratch(&mut self.transposed, &mut self.scratch);
         for (pair, s) in z.chunks_exact_mut(2).zip(&self.transposed) {
             pair[0] = s.re;
             pair[1] = s.im;

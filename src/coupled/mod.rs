@@ -1,0 +1,364 @@
+//! The coupled electromechanical stepper (paper §4.2; `docs/coupling.md`).
+//!
+//! [`CoupledStepper`] composes, each swappable without touching the stepper:
+//! an [`IonicModel`] (the electrics), a [`StrainEnergy`] (the tissue), an
+//! [`ActivationLaw`] (`gamma(v)`), and a [`StretchActivatedCurrent`]. One call of
+//! [`CoupledStepper::advance_interval`] is one mechanics interval: restrict `v`, solve the
+//! quasi-static mechanics (warm-started), prolongate `F`, refresh the conduction tensor
+//! `J F^-1 D F^-T` and the SAC conductance, then run the electrical steps of the interval.
+//! [`CoupledStepper::run`] repeats it and hands every sample to [`Observer`]s.
+//!
+//! The full state is [`CoupledState`] (time, `v`, ionic states, displacement): the
+//! mechanics solve is a deterministic function of the activation and the warm start, so
+//! a run resumed from a saved [`CoupledState`] is bitwise identical to one that never
+//! stopped.
+
+pub mod sac;
+
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+pub use sac::{SacForm, SacSource, StretchActivatedCurrent};
+
+use crate::conduction::{Conductivity, DeformedConduction, FibreField};
+use crate::constitutive::{StrainEnergy, Vec2};
+use crate::electrics::tissue::{TissueState, TissueStepper};
+use crate::error::{Error, Result};
+use crate::fd::TensorDiffusion;
+use crate::grid::Grid;
+use crate::ionic::{IonicModel, Scheme};
+use crate::kinematics::ActivationLaw;
+use crate::mechanics::{self, NewtonOptions, NewtonReport, QuasiStatic};
+use crate::transfer::{Deformation, Transfer};
+
+/// Time stepping of the coupled problem: the `[coupling]` table of the configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Stepping {
+    /// Electrical time step (paper: 0.02).
+    pub dt: f64,
+    /// Electrical steps per mechanics solve (paper: 50, a mechanical step of 1).
+    pub mechanics_interval: usize,
+    /// Reaction scheme.
+    pub scheme: Scheme,
+}
+
+impl Default for Stepping {
+    fn default() -> Self {
+        Self {
+            dt: 0.02,
+            mechanics_interval: 50,
+            scheme: Scheme::SemiImplicit,
+        }
+    }
+}
+
+impl Stepping {
+    /// Time between two mechanics solves, `dt * mechanics_interval`.
+    pub fn mechanics_dt(&self) -> f64 {
+        self.dt * self.mechanics_interval as f64
+    }
+
+    fn validate(&self) -> Result<()> {
+        crate::error::ensure_positive("dt", self.dt)?;
+        if self.mechanics_interval == 0 {
+            return Err(Error::InvalidParameter {
+                name: "mechanics_interval",
+                value: 0.0,
+                reason: "must be >= 1 electrical step",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The state of a coupled simulation: everything a restart needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoupledState {
+    /// Time, potential and ionic states on the electrical grid.
+    pub tissue: TissueState,
+    /// Displacement on the mechanics grid, interleaved `[u_X, u_Y]` per node (the warm
+    /// start of the next solve).
+    pub displacement: Vec<f64>,
+    /// Mechanics intervals completed.
+    pub intervals: u64,
+}
+
+/// Wall time spent in each part of a coupled run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Timings {
+    /// Electrical steps.
+    #[serde(with = "seconds")]
+    pub electrics: Duration,
+    /// Mechanics solves.
+    #[serde(with = "seconds")]
+    pub mechanics: Duration,
+    /// Restriction, prolongation, conduction tensor and SAC refresh.
+    #[serde(with = "seconds")]
+    pub transfer: Duration,
+    /// Observers (correlation analysis, probes, snapshots).
+    #[serde(with = "seconds")]
+    pub analysis: Duration,
+}
+
+mod seconds {
+    use std::time::Duration;
+
+    pub fn serialize<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(d.as_secs_f64())
+    }
+}
+
+/// What one mechanics interval did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntervalReport {
+    /// The mechanics solve at the start of the interval.
+    pub newton: NewtonReport,
+    /// `max |J - 1|` over the electrical nodes.
+    pub max_abs_j_minus_1: f64,
+    /// `mean |J - 1|` over the electrical nodes.
+    pub mean_abs_j_minus_1: f64,
+}
+
+/// What an observer sees at the end of each mechanics interval.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample<'a> {
+    /// The state at the end of the interval.
+    pub state: &'a CoupledState,
+    /// The electrical grid.
+    pub grid: &'a Grid,
+    /// The mechanics grid.
+    pub mechanics_grid: &'a Grid,
+    /// The deformation used during the interval, at the electrical nodes.
+    pub deformation: &'a Deformation,
+    /// The interval's report.
+    pub report: &'a IntervalReport,
+}
+
+/// Watches a coupled run without editing the stepper (argmin's observers).
+pub trait Observer {
+    /// Called once per mechanics interval, after its electrical steps.
+    ///
+    /// # Errors
+    /// An error stops the run and is returned by [`CoupledStepper::run`].
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<()>;
+}
+
+/// The parts of a coupled problem that are not the swappable models.
+#[derive(Clone, Debug)]
+pub struct CoupledSetup {
+    /// Electrical grid.
+    pub grid: Grid,
+    /// Mechanics nodes every `spacing` electrical nodes.
+    pub spacing: usize,
+    /// Conductivity model (fixed `D` or following the fibres).
+    pub conductivity: Conductivity,
+    /// Fibre direction (uniform; the paper: `(1, 0)`).
+    pub fibre: Vec2,
+    /// Time stepping.
+    pub stepping: Stepping,
+    /// Newton options of the mechanics.
+    pub newton: NewtonOptions,
+}
+
+/// The coupled electromechanical stepper.
+pub struct CoupledStepper<M, E, A> {
+    tissue: TissueStepper<M, TensorDiffusion>,
+    mechanics: QuasiStatic<E>,
+    activation: A,
+    sac: SacSource,
+    transfer: Transfer,
+    conduction: DeformedConduction,
+    fibres: FibreField,
+    deformation: Deformation,
+    stepping: Stepping,
+    v_coarse: Vec<f64>,
+    gamma: Vec<f64>,
+    ux: Vec<f64>,
+    uy: Vec<f64>,
+    timings: Timings,
+}
+
+impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
+    /// Plans a coupled stepper.
+    ///
+    /// # Errors
+    /// Invalid stepping or conductivity, a spacing that does not divide the grid, an
+    /// unsupported scheme or an unstable `dt` ([`Error::UnstableTimeStep`]).
+    pub fn try_new(
+        setup: &CoupledSetup,
+        ionic: M,
+        energy: E,
+        activation: A,
+        sac: StretchActivatedCurrent,
+    ) -> Result<Self> {
+        setup.stepping.validate()?;
+        let grid = setup.grid;
+        let transfer = Transfer::with_defaults(grid, setup.spacing)?;
+        let coarse = *transfer.coarse();
+        let fibres = FibreField::uniform(setup.fibre)?;
+        let mut conduction = DeformedConduction::try_new(grid, setup.conductivity, fibres.clone())?;
+        let rigid = conduction.rigid_operator()?;
+        let tissue =
+            TissueStepper::try_new(ionic, rigid, setup.stepping.scheme, setup.stepping.dt)?;
+        let mechanics = QuasiStatic::try_new(
+            coarse,
+            energy,
+            mechanics::FibreField::Uniform(fibres.at(0)),
+            setup.newton,
+        )?;
+        Ok(Self {
+            tissue,
+            mechanics,
+            activation,
+            sac: SacSource::new(sac, grid.nx(), grid.ny()),
+            transfer,
+            conduction,
+            fibres,
+            deformation: Deformation::identity(grid),
+            stepping: setup.stepping,
+            v_coarse: coarse.zeros(),
+            gamma: coarse.zeros(),
+            ux: coarse.zeros(),
+            uy: coarse.zeros(),
+            timings: Timings::default(),
+        })
+    }
+
+    /// The electrical grid.
+    pub fn grid(&self) -> &Grid {
+        self.tissue.grid()
+    }
+
+    /// The mechanics grid.
+    pub fn mechanics_grid(&self) -> &Grid {
+        self.transfer.coarse()
+    }
+
+    /// The time stepping.
+    pub fn stepping(&self) -> &Stepping {
+        &self.stepping
+    }
+
+    /// The ionic model.
+    pub fn ionic(&self) -> &M {
+        self.tissue.model()
+    }
+
+    /// The deformation at the electrical nodes used by the current interval.
+    pub fn deformation(&self) -> &Deformation {
+        &self.deformation
+    }
+
+    /// Time spent so far in each part.
+    pub fn timings(&self) -> &Timings {
+        &self.timings
+    }
+
+    /// A state at `tissue` with the tissue at rest mechanically (`u = 0`).
+    pub fn state_from(&self, tissue: TissueState) -> CoupledState {
+        CoupledState {
+            tissue,
+            displacement: vec![0.0; 2 * self.mechanics_grid().len()],
+            intervals: 0,
+        }
+    }
+
+    /// Solves the mechanics for the current potential and refreshes the conduction
+    /// tensor and the SAC conductance (steps 1–3 of `docs/coupling.md`).
+    ///
+    /// # Errors
+    /// Mechanics errors ([`Error::NoConvergence`], [`Error::InvertedElement`], ...), an
+    /// inverted prolonged deformation, or an unstable explicit step for the new tensor.
+    pub fn update_mechanics(&mut self, state: &mut CoupledState) -> Result<IntervalReport> {
+        let start = Instant::now();
+        self.transfer
+            .restrict(state.tissue.v(), &mut self.v_coarse)?;
+        for (g, &v) in self.gamma.iter_mut().zip(&self.v_coarse) {
+            *g = self.activation.gamma(v);
+        }
+        let restricted = Instant::now();
+        self.mechanics.set_activation(&self.gamma)?;
+        self.mechanics.set_displacement(&state.displacement)?;
+        let newton = self.mechanics.solve()?.clone();
+        state
+            .displacement
+            .copy_from_slice(self.mechanics.displacement());
+        let solved = Instant::now();
+        for ((ux, uy), u) in self
+            .ux
+            .iter_mut()
+            .zip(self.uy.iter_mut())
+            .zip(state.displacement.chunks_exact(2))
+        {
+            *ux = u[0];
+            *uy = u[1];
+        }
+        self.transfer.prolong_displacement(
+            &self.ux,
+            &self.uy,
+            &self.fibres,
+            &mut self.deformation,
+        )?;
+        let (conduction, deformation) = (&mut self.conduction, &self.deformation);
+        self.tissue
+            .update_diffusion(|op| conduction.fill(deformation, op))?;
+        self.sac.update(self.deformation.fibre_invariant());
+        let (max_abs_j_minus_1, mean_abs_j_minus_1) = self.deformation.area_change();
+        self.timings.transfer += (restricted - start) + solved.elapsed();
+        self.timings.mechanics += solved - restricted;
+        Ok(IntervalReport {
+            newton,
+            max_abs_j_minus_1,
+            mean_abs_j_minus_1,
+        })
+    }
+
+    /// One mechanics interval: [`CoupledStepper::update_mechanics`], then
+    /// `mechanics_interval` electrical steps with the SAC.
+    ///
+    /// # Errors
+    /// As [`CoupledStepper::update_mechanics`], and [`Error::BlowUp`] from the electrics.
+    pub fn advance_interval(&mut self, state: &mut CoupledState) -> Result<IntervalReport> {
+        let report = self.update_mechanics(state)?;
+        let start = Instant::now();
+        self.tissue.run(
+            &mut state.tissue,
+            self.stepping.mechanics_interval,
+            &self.sac,
+        )?;
+        self.timings.electrics += start.elapsed();
+        state.intervals += 1;
+        Ok(report)
+    }
+
+    /// Advances until `state` has completed `intervals` mechanics intervals, calling
+    /// every observer after each one.
+    ///
+    /// # Errors
+    /// The first error of a step or an observer.
+    pub fn run(
+        &mut self,
+        state: &mut CoupledState,
+        intervals: u64,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<()> {
+        while state.intervals < intervals {
+            let report = self.advance_interval(state)?;
+            let start = Instant::now();
+            let sample = Sample {
+                state,
+                grid: self.tissue.grid(),
+                mechanics_grid: self.transfer.coarse(),
+                deformation: &self.deformation,
+                report: &report,
+            };
+            for observer in observers.iter_mut() {
+                observer.observe(&sample)?;
+            }
+            self.timings.analysis += start.elapsed();
+        }
+        Ok(())
+    }
+}
