@@ -194,7 +194,7 @@ pub fn load_or_run_init(config: &Config, dir: &Path) -> Result<TissueState> {
     let path = dir.join(INIT_STATE);
     if path.exists() {
         let chk = Checkpoint::read(&path)?;
-        if chk.meta.config.as_deref() == Some(config.init_key().as_str()) {
+        if chk.meta.config == config.init_key() {
             let grid = config.electrics.grid;
             let v = chk.array_of_len("v", grid.len())?.to_vec();
             let states = chk.array("states")?.to_vec();

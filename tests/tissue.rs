@@ -161,7 +161,10 @@ fn construction_rejects_bad_schemes_steps_and_states() {
     st.set_diffusion(ok).unwrap();
     assert_eq!(st.diffusion().conductivities(), (1.0, 1.0));
     assert!(matches!(
-        st.update_diffusion(|d| *d = fast),
+        st.update_diffusion(|d| {
+            *d = fast;
+            Ok(())
+        }),
         Err(Error::UnstableTimeStep { .. })
     ));
     let mut s = st.resting_state();

@@ -267,14 +267,14 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     }
 
     /// Updates the diffusion operator in place (e.g. refills a tensor field without
-    /// reallocating), then re-checks it.
+    /// reallocating) with a fallible `update`, then re-checks it.
     ///
     /// # Errors
     /// As [`TissueStepper::set_diffusion`]; on error the updated operator is kept, and
     /// further steps return the same error until a valid operator is set.
-    pub fn update_diffusion(&mut self, update: impl FnOnce(&mut D)) -> Result<()> {
+    pub fn update_diffusion(&mut self, update: impl FnOnce(&mut D) -> Result<()>) -> Result<()> {
         let grid = *self.grid();
-        update(&mut self.diffusion);
+        update(&mut self.diffusion)?;
         check_same_grid(&grid, self.diffusion.grid())?;
         check_stability(&self.diffusion, self.dt)
     }
