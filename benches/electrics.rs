@@ -42,7 +42,9 @@ fn ap_kernel(c: &mut Criterion) {
     let model = AlievPanfilov::default();
     let v: Vec<f64> = (0..n).map(|i| 1.1 * i as f64 / n as f64).collect();
     let source = vec![0.0; n];
-    let mut w: Vec<f64> = (0..n).map(|i| 2.0 * ((i * 37) % n) as f64 / n as f64).collect();
+    let mut w: Vec<f64> = (0..n)
+        .map(|i| 2.0 * ((i * 37) % n) as f64 / n as f64)
+        .collect();
     let mut v_new = vec![0.0; n];
     let mut group = c.benchmark_group("ap_kernel_row");
     group.throughput(Throughput::Elements(n as u64));

@@ -78,7 +78,8 @@ fn main() -> Result<()> {
             v[grid.idx(i, j)] = 1.0;
         }
     }
-    let mut state = TissueState::from_fields(&grid, stepper.model(), 0.0, v, vec![1.0; grid.len()])?;
+    let mut state =
+        TissueState::from_fields(&grid, stepper.model(), 0.0, v, vec![1.0; grid.len()])?;
 
     // activation time (v crossing 0.5 upwards) at two probes, and the APD90 at the first
     let probes = [100, 200];
@@ -101,10 +102,17 @@ fn main() -> Result<()> {
         [Some(t1), Some(t2)] => {
             let distance = (probes[1] - probes[0]) as f64 * h;
             println!("Mitchell-Schaeffer planar wave through the cardiomech tissue stepper");
-            println!("activation at x = {:.1} mm: {t1:.2} ms, at x = {:.1} mm: {t2:.2} ms", probes[0] as f64 * h, probes[1] as f64 * h);
+            println!(
+                "activation at x = {:.1} mm: {t1:.2} ms, at x = {:.1} mm: {t2:.2} ms",
+                probes[0] as f64 * h,
+                probes[1] as f64 * h
+            );
             println!("conduction velocity {:.4} mm/ms", distance / (t2 - t1));
             if let Some(tr) = repolarised {
-                println!("APD90-like duration at the first probe: {:.1} ms", tr - t1);
+                println!(
+                    "APD90 (v back below 0.1) at the first probe: {:.1} ms",
+                    tr - t1
+                );
             }
         }
         _ => println!("the wave did not propagate: {activation:?}"),

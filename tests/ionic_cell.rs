@@ -1,7 +1,9 @@
 //! Single-cell Aliev–Panfilov: convergence against an independent high-accuracy
 //! reference, the implicit root, Appendix A, and the action-potential measures.
 
-use cardiomech::ionic::appendix_a::{critical_stretch, resting_roots, simulated_threshold, ThresholdSearch};
+use cardiomech::ionic::appendix_a::{
+    critical_stretch, resting_roots, simulated_threshold, ThresholdSearch,
+};
 use cardiomech::ionic::cell::{CellRun, HeldStretch, Trace};
 use cardiomech::ionic::{AlievPanfilov, Scheme};
 use cardiomech::Error;
@@ -24,17 +26,52 @@ fn rhs(stretch: HeldStretch, y: [f64; 2]) -> [f64; 2] {
 }
 
 /// Adaptive Dormand–Prince 5(4) from `t0` to `t1`, mixed tolerance `tol`.
-fn dopri(f: impl Fn([f64; 2]) -> [f64; 2], mut y: [f64; 2], t0: f64, t1: f64, tol: f64) -> [f64; 2] {
+fn dopri(
+    f: impl Fn([f64; 2]) -> [f64; 2],
+    mut y: [f64; 2],
+    t0: f64,
+    t1: f64,
+    tol: f64,
+) -> [f64; 2] {
     const A: [[f64; 6]; 7] = [
         [0.0; 6],
         [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
         [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
         [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
     ];
-    const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+    const B5: [f64; 7] = [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ];
     const B4: [f64; 7] = [
         5179.0 / 57600.0,
         0.0,
@@ -79,7 +116,13 @@ fn reference(stretch: HeldStretch, y0: [f64; 2], every: f64, t_end: f64) -> Vec<
     let n = (t_end / every).round() as usize;
     let mut out = vec![y0];
     for s in 0..n {
-        let y = dopri(|y| rhs(stretch, y), out[s], s as f64 * every, (s + 1) as f64 * every, 1e-10);
+        let y = dopri(
+            |y| rhs(stretch, y),
+            out[s],
+            s as f64 * every,
+            (s + 1) as f64 * every,
+            1e-10,
+        );
         out.push(y);
     }
     out
@@ -90,7 +133,11 @@ fn max_error(trace: &Trace, refs: &[[f64; 2]], stride: usize) -> f64 {
     let w: Vec<f64> = trace.state(0).collect();
     refs.iter()
         .enumerate()
-        .map(|(s, r)| (trace.v[s * stride] - r[0]).abs().max((w[s * stride] - r[1]).abs()))
+        .map(|(s, r)| {
+            (trace.v[s * stride] - r[0])
+                .abs()
+                .max((w[s * stride] - r[1]).abs())
+        })
         .fold(0.0, f64::max)
 }
 
@@ -168,7 +215,8 @@ proptest! {
 #[test]
 fn appendix_a_roots_solve_the_cubic_and_merge_at_the_critical_stretch() {
     let m = AlievPanfilov::default();
-    let cubic = |gs: f64, ic: f64, v: f64| -8.0 * v * (v - 0.15) * (v - 1.0) - gs * (ic - 1.0) * (v - 1.0);
+    let cubic =
+        |gs: f64, ic: f64, v: f64| -8.0 * v * (v - 0.15) * (v - 1.0) - gs * (ic - 1.0) * (v - 1.0);
     for gs in [0.05, 0.3, 0.5] {
         let crit = critical_stretch(&m, gs).unwrap();
         assert!((crit - 8.0 * 0.15 * 0.15 / (4.0 * gs)).abs() < 1e-15);
@@ -216,7 +264,10 @@ fn simulated_threshold_lies_above_the_algebraic_one() {
 fn apd90_of_a_known_pulse() {
     // v rises linearly 0 -> 1 on [0, 1], falls linearly to 0 on [1, 11]
     let t: Vec<f64> = (0..=1100).map(|k| k as f64 * 0.01).collect();
-    let v: Vec<f64> = t.iter().map(|&t| if t <= 1.0 { t } else { 1.0 - (t - 1.0) / 10.0 }).collect();
+    let v: Vec<f64> = t
+        .iter()
+        .map(|&t| if t <= 1.0 { t } else { 1.0 - (t - 1.0) / 10.0 })
+        .collect();
     let trace = Trace {
         states: vec![0.0; t.len()],
         n_states: 1,

@@ -16,7 +16,10 @@ struct VaryingStretch {
 impl Source for VaryingStretch {
     fn add_row(&self, _t: f64, j: usize, v_row: &[f64], out: &mut [f64]) {
         for (i, (o, &v)) in out.iter_mut().zip(v_row).enumerate() {
-            let ic = 1.0 + 0.1 * ((i as f64 / self.nx as f64) * 6.283).sin() * (j as f64 * 0.05).cos();
+            let ic = 1.0
+                + 0.1
+                    * ((i as f64 / self.nx as f64) * std::f64::consts::TAU).sin()
+                    * (j as f64 * 0.05).cos();
             *o += sac_source(0.2, ic, v);
         }
     }
@@ -49,10 +52,15 @@ fn results_are_bitwise_independent_of_the_thread_count() {
     // 64 x 200: bands of 64 rows, so 4 rayon tasks
     let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
     let run = |threads: usize, scheme: Scheme| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mut st = stepper(grid, scheme);
-            let mut s = small_protocol(20.0).initial_state(&grid, st.model()).unwrap();
+            let mut s = small_protocol(20.0)
+                .initial_state(&grid, st.model())
+                .unwrap();
             st.run(&mut s, 300, &VaryingStretch { nx: 64 }).unwrap();
             s
         })
@@ -91,7 +99,9 @@ fn blow_up_and_nan_are_reported_with_time_and_node() {
             value,
         };
         match st.step_with(&mut s, &kick) {
-            Err(Error::BlowUp { field, time, i, j, .. }) => {
+            Err(Error::BlowUp {
+                field, time, i, j, ..
+            }) => {
                 assert_eq!((field, i, j), ("v", 7, 250));
                 assert!((time - 0.08).abs() < 1e-12);
             }
@@ -144,7 +154,10 @@ fn construction_rejects_bad_schemes_steps_and_states() {
     assert!(TissueState::from_fields(&grid, &m, 0.0, vec![f64::NAN; 256], vec![0.0; 256]).is_err());
     // replacing the operator re-checks stability and keeps the old one on error
     let fast = ConstantDiagonal::try_new(grid, 30.0, 1.0).unwrap();
-    assert!(matches!(st.set_diffusion(fast), Err(Error::UnstableTimeStep { .. })));
+    assert!(matches!(
+        st.set_diffusion(fast),
+        Err(Error::UnstableTimeStep { .. })
+    ));
     assert_eq!(st.diffusion().conductivities(), (2.0, 1.0));
     let ok = ConstantDiagonal::try_new(grid, 1.0, 1.0).unwrap();
     st.set_diffusion(ok).unwrap();
@@ -154,7 +167,10 @@ fn construction_rejects_bad_schemes_steps_and_states() {
         Err(Error::UnstableTimeStep { .. })
     ));
     let mut s = st.resting_state();
-    assert!(matches!(st.step(&mut s), Err(Error::UnstableTimeStep { .. })));
+    assert!(matches!(
+        st.step(&mut s),
+        Err(Error::UnstableTimeStep { .. })
+    ));
 }
 
 #[test]
@@ -170,17 +186,34 @@ fn flushing_subnormals_changes_nothing_above_the_flush_level() {
                 *v = 10f64.powf(-100.0 - 220.0 * ((c * 7919) % 1000) as f64 / 1000.0);
             }
         }
-        st.run(&mut s, steps, &cardiomech::electrics::NoSource).unwrap();
+        st.run(&mut s, steps, &cardiomech::electrics::NoSource)
+            .unwrap();
         s
     };
     let raw_model = AlievPanfilov::default().with_flush_below(0.0).unwrap();
     let (flushed, raw) = (run(AlievPanfilov::default(), 1), run(raw_model, 1));
-    let acted = flushed.v().iter().zip(raw.v()).filter(|(f, r)| **f == 0.0 && **r != 0.0).count();
-    assert!(acted > 100, "the flush zeroed {acted} values in the first step");
+    let acted = flushed
+        .v()
+        .iter()
+        .zip(raw.v())
+        .filter(|(f, r)| **f == 0.0 && **r != 0.0)
+        .count();
+    assert!(
+        acted > 100,
+        "the flush zeroed {acted} values in the first step"
+    );
     let (flushed, raw) = (run(AlievPanfilov::default(), 1000), run(raw_model, 1000));
     assert!(raw.v().iter().any(|&v| v > 0.5), "a wave is present");
-    let max_diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-    let (dv, dw) = (max_diff(flushed.v(), raw.v()), max_diff(flushed.states(), raw.states()));
+    let max_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (dv, dw) = (
+        max_diff(flushed.v(), raw.v()),
+        max_diff(flushed.states(), raw.states()),
+    );
     println!("flush vs raw after 1000 steps: max |dv| = {dv:e}, max |dw| = {dw:e} ({acted} values flushed in step 1)");
     assert!(dv < 1e-140 && dw < 1e-140);
 }
@@ -192,21 +225,41 @@ fn protocols_lay_down_the_paper_segments_and_break() {
     let p = Protocol::default();
     let s = p.initial_state(&grid, &m).unwrap();
     let w = s.state_field(0);
-    let excited: Vec<_> = (0..grid.len()).filter(|&c| s.v()[c] == 1.0).map(|c| grid.ij(c)).collect();
-    let refractory: Vec<_> = (0..grid.len()).filter(|&c| w[c] == 1.0).map(|c| grid.ij(c)).collect();
+    let excited: Vec<_> = (0..grid.len())
+        .filter(|&c| s.v()[c] == 1.0)
+        .map(|c| grid.ij(c))
+        .collect();
+    let refractory: Vec<_> = (0..grid.len())
+        .filter(|&c| w[c] == 1.0)
+        .map(|c| grid.ij(c))
+        .collect();
     assert_eq!(excited.len(), 80 * 4);
     assert_eq!(refractory.len(), 80 * 3);
-    assert!(excited.iter().all(|&(i, j)| (60..140).contains(&i) && (100..104).contains(&j)));
-    assert!(refractory.iter().all(|&(i, j)| (60..140).contains(&i) && (98..101).contains(&j)));
+    assert!(excited
+        .iter()
+        .all(|&(i, j)| (60..140).contains(&i) && (100..104).contains(&j)));
+    assert!(refractory
+        .iter()
+        .all(|&(i, j)| (60..140).contains(&i) && (98..101).contains(&j)));
     let overlap = excited.iter().filter(|e| refractory.contains(e)).count();
     assert_eq!(overlap, 80, "one row of overlap");
-    assert_eq!(p, toml::from_str::<Protocol>("kind = \"broken-wave\"").unwrap());
+    assert_eq!(
+        p,
+        toml::from_str::<Protocol>("kind = \"broken-wave\"").unwrap()
+    );
     let literal: Protocol = toml::from_str("kind = \"literal\"\n[segments]\nw_r = 0.5").unwrap();
     assert_eq!(literal.segments().w_r, 0.5);
     assert!(toml::from_str::<Protocol>("kind = \"ring\"").is_err());
     // the break keeps only -40 <= X < 40, Y >= 2
     let b = BrokenWave::default();
-    let mut s = TissueState::from_fields(&grid, &m, 30.0, vec![0.5; grid.len()], vec![0.7; grid.len()]).unwrap();
+    let mut s = TissueState::from_fields(
+        &grid,
+        &m,
+        30.0,
+        vec![0.5; grid.len()],
+        vec![0.7; grid.len()],
+    )
+    .unwrap();
     b.apply_break(&grid, &m, &mut s);
     for c in 0..grid.len() {
         let (i, j) = grid.ij(c);

@@ -65,7 +65,10 @@ struct Field {
 fn read_field(path: &PathBuf, peer_layout: bool) -> Result<Field> {
     let a = npy::read(path)?;
     let &[rows, cols] = a.shape.as_slice() else {
-        return Err(Error::format(path, format!("expected a 2D array, found shape {:?}", a.shape)));
+        return Err(Error::format(
+            path,
+            format!("expected a 2D array, found shape {:?}", a.shape),
+        ));
     };
     Ok(if peer_layout {
         Field {

@@ -135,12 +135,16 @@ impl Default for Protocol {
 }
 
 fn recovery_index<M: IonicModel + ?Sized>(model: &M) -> Result<usize> {
-    model.state_names().iter().position(|&n| n == "w").ok_or_else(|| {
-        Error::Config(format!(
-            "spiral protocols set the recovery variable `w`, which model `{}` does not have",
-            model.name()
-        ))
-    })
+    model
+        .state_names()
+        .iter()
+        .position(|&n| n == "w")
+        .ok_or_else(|| {
+            Error::Config(format!(
+                "spiral protocols set the recovery variable `w`, which model `{}` does not have",
+                model.name()
+            ))
+        })
 }
 
 impl Segments {
@@ -174,10 +178,16 @@ impl Segments {
 
 impl BrokenWave {
     /// Resets every node outside the keep box to the model's resting state.
-    pub fn apply_break<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M, state: &mut TissueState) {
+    pub fn apply_break<M: IonicModel + ?Sized>(
+        &self,
+        grid: &Grid,
+        model: &M,
+        state: &mut TissueState,
+    ) {
         let (v_rest, s_rest) = model.resting_state();
         let ns = model.n_states();
-        let keep = |[x, y]: [f64; 2]| self.keep_x[0] <= x && x < self.keep_x[1] && y >= self.keep_y_min;
+        let keep =
+            |[x, y]: [f64; 2]| self.keep_x[0] <= x && x < self.keep_x[1] && y >= self.keep_y_min;
         for c in 0..grid.len() {
             let (i, j) = grid.ij(c);
             if !keep(grid.coords(i, j)) {
@@ -194,7 +204,11 @@ impl Protocol {
     /// # Errors
     /// [`Error::Config`] if a region bound is NaN or the model has no state `w`;
     /// [`Error::InvalidParameter`] if `w_r` is not finite.
-    pub fn initial_state<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M) -> Result<TissueState> {
+    pub fn initial_state<M: IonicModel + ?Sized>(
+        &self,
+        grid: &Grid,
+        model: &M,
+    ) -> Result<TissueState> {
         self.segments().initial_state(grid, model)
     }
 

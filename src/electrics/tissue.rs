@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::{check_finite, Grid};
-use crate::ionic::{IonicModel, Scheme, BLOW_UP_BOUND};
+use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
 
 /// Fewest cells per rayon task (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
@@ -291,7 +291,12 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     ///
     /// # Errors
     /// As [`TissueStepper::step_with`]; the run stops at the first error.
-    pub fn run<S: Source + ?Sized>(&mut self, state: &mut TissueState, n: usize, source: &S) -> Result<()> {
+    pub fn run<S: Source + ?Sized>(
+        &mut self,
+        state: &mut TissueState,
+        n: usize,
+        source: &S,
+    ) -> Result<()> {
         (0..n).try_for_each(|_| self.step_with(state, source))
     }
 
@@ -304,7 +309,11 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     /// new time and the first node (smallest flat index) whose `v` or state left
     /// `[-BLOW_UP_BOUND, BLOW_UP_BOUND]` or became NaN. After a blow-up the state's
     /// ionic variables are partly advanced and `v`, `t` are not: discard it.
-    pub fn step_with<S: Source + ?Sized>(&mut self, state: &mut TissueState, source: &S) -> Result<()> {
+    pub fn step_with<S: Source + ?Sized>(
+        &mut self,
+        state: &mut TissueState,
+        source: &S,
+    ) -> Result<()> {
         self.check_state(state)?;
         check_stability(&self.diffusion, self.dt)?;
         let grid = *self.grid();
@@ -355,7 +364,11 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
             return Err(Error::ShapeMismatch {
                 what: "ionic states",
                 expected: format!("{} values ({} per node)", grid.len() * ns, ns),
-                found: format!("{} values ({} per node)", state.states.len(), state.n_states),
+                found: format!(
+                    "{} values ({} per node)",
+                    state.states.len(),
+                    state.n_states
+                ),
             });
         }
         Ok(())
@@ -377,7 +390,13 @@ struct BandKernel<'a, M: ?Sized, D: ?Sized, S: ?Sized> {
 
 impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, D, S> {
     /// Advances the rows `j0..` of one band; returns the first offending value.
-    fn advance(&self, j0: usize, v_out: &mut [f64], s_out: &mut [f64], scratch: &mut [f64]) -> Option<Offender> {
+    fn advance(
+        &self,
+        j0: usize,
+        v_out: &mut [f64],
+        s_out: &mut [f64],
+        scratch: &mut [f64],
+    ) -> Option<Offender> {
         let nx = self.nx;
         for (r, (v_row_new, s_row)) in v_out
             .chunks_exact_mut(nx)
@@ -399,7 +418,7 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
 
     /// The first out-of-bounds value of row `j` (a cold path).
     fn locate(&self, j: usize, v_row: &[f64], s_row: &[f64]) -> Option<Offender> {
-        let bad = |x: &f64| !(x.abs() <= BLOW_UP_BOUND);
+        let bad = |x: &f64| is_blow_up(*x);
         let in_v = v_row.iter().position(bad).map(|i| (i, "v", v_row[i]));
         let in_s = s_row
             .iter()
@@ -422,7 +441,9 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
     "aarch64+neon"
 ))]
 fn all_bounded(values: &[f64]) -> bool {
-    values.iter().fold(true, |ok, x| ok & (x.abs() <= BLOW_UP_BOUND))
+    values
+        .iter()
+        .fold(true, |ok, x| ok & (x.abs() <= BLOW_UP_BOUND))
 }
 
 fn check_stability<D: DiffusionOperator + ?Sized>(diffusion: &D, dt: f64) -> Result<()> {

@@ -313,10 +313,7 @@ impl Coefficients {
         let qc = (self.dt_eps * kk - w * den2) * p;
         let x = qb + (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
         let r = 1.0 / (den * x);
-        (
-            self.flush(num * x * r),
-            self.flush(-2.0 * qc * den * r),
-        )
+        (self.flush(num * x * r), self.flush(-2.0 * qc * den * r))
     }
 
     /// Forward Euler on both variables, old values on the right-hand side.
@@ -339,7 +336,13 @@ impl Coefficients {
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn semi_implicit_batch(c: &Coefficients, v: &[f64], source: &[f64], w: &mut [f64], v_new: &mut [f64]) {
+fn semi_implicit_batch(
+    c: &Coefficients,
+    v: &[f64],
+    source: &[f64],
+    w: &mut [f64],
+    v_new: &mut [f64],
+) {
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = c.semi_implicit(vc, *wc, s);
     }
@@ -352,7 +355,13 @@ fn semi_implicit_batch(c: &Coefficients, v: &[f64], source: &[f64], w: &mut [f64
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn explicit_euler_batch(c: &Coefficients, v: &[f64], source: &[f64], w: &mut [f64], v_new: &mut [f64]) {
+fn explicit_euler_batch(
+    c: &Coefficients,
+    v: &[f64],
+    source: &[f64],
+    w: &mut [f64],
+    v_new: &mut [f64],
+) {
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = c.explicit_euler(vc, *wc, s);
     }

@@ -88,7 +88,11 @@ impl Default for ThresholdSearch {
 /// # Errors
 /// [`Error::InvalidParameter`] for a bad `gs` or search setting, or if no stretch up to
 /// `2^20` times the critical one makes the cell fire; errors of [`CellRun::run`].
-pub fn simulated_threshold(model: &AlievPanfilov, gs: f64, search: &ThresholdSearch) -> Result<f64> {
+pub fn simulated_threshold(
+    model: &AlievPanfilov,
+    gs: f64,
+    search: &ThresholdSearch,
+) -> Result<f64> {
     ensure_positive("tolerance", search.tolerance)?;
     let critical = critical_stretch(model, gs)?;
     let fires = |load: f64| -> Result<bool> {

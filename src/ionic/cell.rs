@@ -14,7 +14,7 @@
 //! assert!(ap.peak > 0.9 && ap.apd90.is_some());
 //! ```
 
-use super::{IonicModel, Scheme, BLOW_UP_BOUND};
+use super::{is_blow_up, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
 
 /// Contribution of the stretch-activated current to `dv/dt` (paper eq. (16), SPEC §1):
@@ -174,12 +174,11 @@ impl CellRun {
 }
 
 fn check_bounded<M: IonicModel + ?Sized>(model: &M, t: f64, v: f64, s: &[f64]) -> Result<()> {
-    let bad = |x: f64| !(x.abs() <= BLOW_UP_BOUND);
-    let culprit = if bad(v) {
+    let culprit = if is_blow_up(v) {
         Some(("v", v))
     } else {
         s.iter()
-            .position(|&x| bad(x))
+            .position(|&x| is_blow_up(x))
             .map(|k| (model.state_names()[k], s[k]))
     };
     match culprit {
@@ -213,17 +212,27 @@ impl Trace {
 
     /// State variable `s` at every sample.
     pub fn state(&self, s: usize) -> impl Iterator<Item = f64> + '_ {
-        self.states.iter().skip(s).step_by(self.n_states.max(1)).copied()
+        self.states
+            .iter()
+            .skip(s)
+            .step_by(self.n_states.max(1))
+            .copied()
     }
 
     /// Peak and APD90 of the trace relative to the resting potential `rest`.
     pub fn action_potential(&self, rest: f64) -> ActionPotential {
-        let (k_peak, peak) = self
-            .v
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |best, (k, v)| if v > best.1 { (k, v) } else { best });
+        let (k_peak, peak) =
+            self.v
+                .iter()
+                .copied()
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |best, (k, v)| {
+                    if v > best.1 {
+                        (k, v)
+                    } else {
+                        best
+                    }
+                });
         let t_peak = self.t.get(k_peak).copied().unwrap_or(0.0);
         let apd90 = (peak - rest >= FIRING_AMPLITUDE)
             .then(|| {
@@ -243,16 +252,23 @@ impl Trace {
     /// First time in `range` at which `v` crosses `level` upwards (`rising`) or
     /// downwards, linearly interpolated. A trace that starts at or above `level`
     /// crosses upwards at its first sample.
-    fn crossing(&self, level: f64, range: std::ops::RangeInclusive<usize>, rising: bool) -> Option<f64> {
+    fn crossing(
+        &self,
+        level: f64,
+        range: std::ops::RangeInclusive<usize>,
+        rising: bool,
+    ) -> Option<f64> {
         let start = *range.start();
         if rising && self.v[start] >= level {
             return Some(self.t[start]);
         }
         let above = |v: f64| if rising { v >= level } else { v < level };
-        (start + 1..=*range.end()).find(|&k| above(self.v[k])).map(|k| {
-            let (v0, v1) = (self.v[k - 1], self.v[k]);
-            let frac = (level - v0) / (v1 - v0);
-            self.t[k - 1] + frac * (self.t[k] - self.t[k - 1])
-        })
+        (start + 1..=*range.end())
+            .find(|&k| above(self.v[k]))
+            .map(|k| {
+                let (v0, v1) = (self.v[k - 1], self.v[k]);
+                let frac = (level - v0) / (v1 - v0);
+                self.t[k - 1] + frac * (self.t[k] - self.t[k - 1])
+            })
     }
 }

@@ -36,6 +36,12 @@ pub use aliev_panfilov::AlievPanfilov;
 /// integration diverged. Steppers report it as [`Error::BlowUp`].
 pub const BLOW_UP_BOUND: f64 = 1e3;
 
+/// Whether `x` is NaN or beyond [`BLOW_UP_BOUND`] in magnitude.
+#[inline]
+pub fn is_blow_up(x: f64) -> bool {
+    x.is_nan() || x.abs() > BLOW_UP_BOUND
+}
+
 /// Time-integration scheme for the reaction step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
