@@ -56,5 +56,11 @@ fn ap_kernel(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rigid_step, ap_kernel);
+// criterion's HTML plots need plotters backends this crate does not enable (it builds
+// plotters with the bitmap backend only), so plots are off; the numbers are printed.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = rigid_step, ap_kernel
+}
 criterion_main!(benches);
