@@ -9,6 +9,7 @@ use cardiomech::{Error, Result};
 
 /// Integrate a single Aliev–Panfilov cell and write its trace as CSV (`t,v,w`).
 #[derive(clap::Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Initial potential.
     #[arg(long, default_value_t = 0.3)]
