@@ -109,7 +109,10 @@ fn main() -> Result<()> {
             );
             println!("conduction velocity {:.4} mm/ms", distance / (t2 - t1));
             if let Some(tr) = repolarised {
-                println!("APD90-like duration at the first probe: {:.1} ms", tr - t1);
+                println!(
+                    "APD90 (v back below 0.1) at the first probe: {:.1} ms",
+                    tr - t1
+                );
             }
         }
         _ => println!("the wave did not propagate: {activation:?}"),

@@ -16,8 +16,10 @@ struct VaryingStretch {
 impl Source for VaryingStretch {
     fn add_row(&self, _t: f64, j: usize, v_row: &[f64], out: &mut [f64]) {
         for (i, (o, &v)) in out.iter_mut().zip(v_row).enumerate() {
-            let ic =
-                1.0 + 0.1 * ((i as f64 / self.nx as f64) * 6.283).sin() * (j as f64 * 0.05).cos();
+            let ic = 1.0
+                + 0.1
+                    * ((i as f64 / self.nx as f64) * std::f64::consts::TAU).sin()
+                    * (j as f64 * 0.05).cos();
             *o += sac_source(0.2, ic, v);
         }
     }

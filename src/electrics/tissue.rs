@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::{check_finite, Grid};
-use crate::ionic::{IonicModel, Scheme, BLOW_UP_BOUND};
+use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
 
 /// Fewest cells per rayon task (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
@@ -418,7 +418,7 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
 
     /// The first out-of-bounds value of row `j` (a cold path).
     fn locate(&self, j: usize, v_row: &[f64], s_row: &[f64]) -> Option<Offender> {
-        let bad = |x: &f64| !(x.abs() <= BLOW_UP_BOUND);
+        let bad = |x: &f64| is_blow_up(*x);
         let in_v = v_row.iter().position(bad).map(|i| (i, "v", v_row[i]));
         let in_s = s_row
             .iter()

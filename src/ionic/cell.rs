@@ -14,7 +14,7 @@
 //! assert!(ap.peak > 0.9 && ap.apd90.is_some());
 //! ```
 
-use super::{IonicModel, Scheme, BLOW_UP_BOUND};
+use super::{is_blow_up, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
 
 /// Contribution of the stretch-activated current to `dv/dt` (paper eq. (16), SPEC §1):
@@ -174,12 +174,11 @@ impl CellRun {
 }
 
 fn check_bounded<M: IonicModel + ?Sized>(model: &M, t: f64, v: f64, s: &[f64]) -> Result<()> {
-    let bad = |x: f64| !(x.abs() <= BLOW_UP_BOUND);
-    let culprit = if bad(v) {
+    let culprit = if is_blow_up(v) {
         Some(("v", v))
     } else {
         s.iter()
-            .position(|&x| bad(x))
+            .position(|&x| is_blow_up(x))
             .map(|k| (model.state_names()[k], s[k]))
     };
     match culprit {
