@@ -28,10 +28,9 @@ fn correlation(c: &mut Criterion) {
         let mut correlator = Correlator::try_new(&grid, &reference, definition).unwrap();
         let peak = correlator.correlate(&frame).unwrap();
         assert_eq!((peak.shift_x, peak.shift_y), (-17, 23));
-        c.bench_function(
-            &format!("correlate 200x200 {}", definition.label()),
-            |b| b.iter(|| correlator.correlate(black_box(&frame)).unwrap()),
-        );
+        c.bench_function(&format!("correlate 200x200 {}", definition.label()), |b| {
+            b.iter(|| correlator.correlate(black_box(&frame)).unwrap())
+        });
     }
 }
 

@@ -89,7 +89,10 @@ fn fft_correlation_matches_brute_force() {
                     .unwrap();
                 let (sx, sy) = grid.ij(best);
                 assert!((peak.cmax - cmax).abs() < 1e-13);
-                assert_eq!((peak.shift_x, peak.shift_y), (wrapped(sx, nx), wrapped(sy, ny)));
+                assert_eq!(
+                    (peak.shift_x, peak.shift_y),
+                    (wrapped(sx, nx), wrapped(sy, ny))
+                );
             }
         }
     }
@@ -110,7 +113,11 @@ fn circular_shift_correlates_to_one_at_the_documented_shift() {
         for definition in DEFINITIONS {
             let mut c = Correlator::try_new(&grid, &reference, definition).unwrap();
             let peak = c.correlate(&frame).unwrap();
-            assert!((peak.cmax - 1.0).abs() < 1e-12, "{definition:?}: {}", peak.cmax);
+            assert!(
+                (peak.cmax - 1.0).abs() < 1e-12,
+                "{definition:?}: {}",
+                peak.cmax
+            );
             let expect = (
                 wrapped(dx.rem_euclid(12) as usize, 12),
                 wrapped(dy.rem_euclid(10) as usize, 10),
@@ -166,7 +173,10 @@ fn unrelated_positive_maps_correlate_strongly_without_mean_removal() {
     let grid = Grid::try_new(32, 32, 1.0, [0.0; 2]).unwrap();
     let mut rng = Rng(5);
     let positive = |rng: &mut Rng| -> Vec<f64> {
-        rng.field(grid.len()).iter().map(|u| 1.0 + 0.5 * u).collect()
+        rng.field(grid.len())
+            .iter()
+            .map(|u| 1.0 + 0.5 * u)
+            .collect()
     };
     let (r, f) = (positive(&mut rng), positive(&mut rng));
     let n = grid.len() as f64;
@@ -181,7 +191,11 @@ fn unrelated_positive_maps_correlate_strongly_without_mean_removal() {
         .unwrap()
         .correlate(&f)
         .unwrap();
-    assert!(bound > 0.98 && paper.cmax >= bound - 1e-12, "{bound} {}", paper.cmax);
+    assert!(
+        bound > 0.98 && paper.cmax >= bound - 1e-12,
+        "{bound} {}",
+        paper.cmax
+    );
     // independent white fields: the Pearson maximum over N shifts is a few / sqrt(N)
     assert!(pearson.cmax < 5.0 / n.sqrt(), "{}", pearson.cmax);
 }
@@ -193,7 +207,11 @@ fn vanishing_frames_give_zero() {
     for definition in DEFINITIONS {
         let mut c = Correlator::try_new(&grid, &reference, definition).unwrap();
         assert_eq!(c.correlate(&grid.zeros()).unwrap().cmax, 0.0);
-        assert!(c.correlation_map(&grid.zeros()).unwrap().iter().all(|&x| x == 0.0));
+        assert!(c
+            .correlation_map(&grid.zeros())
+            .unwrap()
+            .iter()
+            .all(|&x| x == 0.0));
     }
     let mut c = Correlator::try_new(&grid, &reference, Correlation::MeanRemoved).unwrap();
     assert_eq!(c.correlate(&vec![0.37; grid.len()]).unwrap().cmax, 0.0);
@@ -259,7 +277,11 @@ fn decaying_cosine_with_integer_period_gives_exact_indicators() {
     assert_eq!(ind.cycles, 14);
     assert!((ind.mean_period.unwrap() - period).abs() < 1e-9);
     assert!(ind.period_std.unwrap() < 1e-9);
-    assert!((ind.trend.unwrap() + decay).abs() < 1e-12, "{:?}", ind.trend);
+    assert!(
+        (ind.trend.unwrap() + decay).abs() < 1e-12,
+        "{:?}",
+        ind.trend
+    );
     assert_eq!(ind.vanish_time, None);
     assert_eq!(ind.classification, Classification::Stable);
 }
@@ -277,7 +299,9 @@ fn decaying_cosine_with_fractional_period_is_within_the_sampling_bounds() {
     // x >= x_min = P acos(1 - 0.15 / 0.4) / (2 pi) (the decay only deepens the fall), so
     // the turn at 16 P = 596.8 is not yet confirmed at t = 600: 15 cycles.
     let x_min = period * (1.0 - 0.15 / 0.4_f64).acos() / (2.0 * PI);
-    let expect = (1..).take_while(|&k| k as f64 * period + x_min <= 600.0).count();
+    let expect = (1..)
+        .take_while(|&k| k as f64 * period + x_min <= 600.0)
+        .count();
     assert_eq!(expect, 15);
     assert_eq!(ind.cycles, expect);
     // c rises up to each continuous maximum t*_k = k P - delta and falls after it, so the
@@ -285,7 +309,9 @@ fn decaying_cosine_with_fractional_period_is_within_the_sampling_bounds() {
     // each interval is within 2 dt of P and the mean interval within 2 dt / (n - 1).
     let n = ind.cycles as f64;
     let t: Vec<f64> = ind.peaks.iter().map(|p| p.0).collect();
-    assert!(t.windows(2).all(|w| (w[1] - w[0] - period).abs() < 2.0 * dt));
+    assert!(t
+        .windows(2)
+        .all(|w| (w[1] - w[0] - period).abs() < 2.0 * dt));
     assert!((ind.mean_period.unwrap() - period).abs() < 2.0 * dt / (n - 1.0));
     // The continuous peaks lie on L(t) = 0.5 + 0.4 cos(w delta) - d t (w = 2 pi / P).
     // A sampled peak t_k = t*_k + e deviates from L(t_k) by
@@ -298,7 +324,11 @@ fn decaying_cosine_with_fractional_period_is_within_the_sampling_bounds() {
     let e = 0.4 * w * w * (dt + 2.0 * delta) * (dt + delta);
     let bound = e * t.iter().map(|x| (x - tm).abs()).sum::<f64>()
         / t.iter().map(|x| (x - tm).powi(2)).sum::<f64>();
-    assert!((ind.trend.unwrap() + decay).abs() <= bound, "{:?} vs {bound}", ind.trend);
+    assert!(
+        (ind.trend.unwrap() + decay).abs() <= bound,
+        "{:?} vs {bound}",
+        ind.trend
+    );
     assert_eq!(ind.classification, Classification::Stable);
 }
 
@@ -349,7 +379,9 @@ fn irregular_intervals_are_aperiodic_with_the_constructed_statistics() {
     assert_eq!(late.len(), n.div_ceil(2) - 1);
     assert!((ind.period_std.unwrap() - population_std(late)).abs() < 1e-12);
     let cv = population_std(&intervals) / mean_period;
-    assert!(cv > 0.2 && population_std(late) / (late.iter().sum::<f64>() / late.len() as f64) > 0.1);
+    assert!(
+        cv > 0.2 && population_std(late) / (late.iter().sum::<f64>() / late.len() as f64) > 0.1
+    );
     assert_eq!(ind.classification, UNSTABLE_APERIODIC);
 }
 
@@ -389,7 +421,10 @@ fn a_new_period_or_a_drop_of_the_peaks_is_a_new_periodic_wave() {
     let (peaks, heights) = two_regimes((40, 0.95), (40, 0.9));
     let len = peaks.last().unwrap() + 20;
     let c = series_from_peaks(len, &peaks, &heights, 0.3);
-    assert_eq!(indicators(&c, &vec![1.0; len]).classification, Classification::Stable);
+    assert_eq!(
+        indicators(&c, &vec![1.0; len]).classification,
+        Classification::Stable
+    );
 }
 
 #[test]
@@ -398,9 +433,8 @@ fn extinction_within_the_window_is_vanishing() {
     let heights = vec![0.9; peaks.len()];
     let len = 601;
     let c = series_from_peaks(len, &peaks, &heights, 0.45);
-    let extinct_after = |k0: usize| -> Vec<f64> {
-        (0..len).map(|k| if k < k0 { 0.97 } else { 0.02 }).collect()
-    };
+    let extinct_after =
+        |k0: usize| -> Vec<f64> { (0..len).map(|k| if k < k0 { 0.97 } else { 0.02 }).collect() };
     let ind = indicators(&c, &extinct_after(200));
     assert_eq!(ind.vanish_time, Some(200.0));
     assert_eq!(ind.classification, Classification::Vanishing);
@@ -408,6 +442,12 @@ fn extinction_within_the_window_is_vanishing() {
     let late = indicators(&c, &extinct_after(550));
     assert_eq!(late.vanish_time, Some(550.0));
     assert_eq!(late.classification, Classification::Stable);
+    // a transient dip followed by activity is not an extinction
+    let mut dip = vec![0.97; len];
+    dip[100..110].fill(0.02);
+    let revived = indicators(&c, &dip);
+    assert_eq!(revived.vanish_time, None);
+    assert_eq!(revived.classification, Classification::Stable);
 }
 
 #[test]
@@ -415,7 +455,10 @@ fn too_few_cycles_is_aperiodic_and_undefined_indicators_are_none() {
     let c = series_from_peaks(100, &[40], &[0.9], 0.4);
     let ind = indicators(&c, &[1.0; 100]);
     assert_eq!(ind.cycles, 1);
-    assert_eq!((ind.trend, ind.mean_period, ind.period_std), (None, None, None));
+    assert_eq!(
+        (ind.trend, ind.mean_period, ind.period_std),
+        (None, None, None)
+    );
     assert_eq!(ind.classification, UNSTABLE_APERIODIC);
     let json = serde_json::to_value(&ind).unwrap();
     assert!(json["trend"].is_null() && json["vanish_time"].is_null());

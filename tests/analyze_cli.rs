@@ -24,7 +24,10 @@ fn assert_one_line_error(out: &Output, needle: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "succeeded: {stderr}");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
-    assert!(stderr.starts_with("error: ") && stderr.contains(needle), "{stderr}");
+    assert!(
+        stderr.starts_with("error: ") && stderr.contains(needle),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -46,7 +49,11 @@ fn translating_pattern_gives_cmax_one_and_the_shifts() {
     npy::write(&frames, &[count, ny, nx], &data).unwrap();
     let out_dir = dir.path().join("out");
     let out = analyze(&[path(&frames), "--out", path(&out_dir), "--dt", "0.5"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let csv = std::fs::read_to_string(out_dir.join("cmax.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some("t,cmax,shift_x,shift_y"));
@@ -58,7 +65,11 @@ fn translating_pattern_gives_cmax_one_and_the_shifts() {
         assert_eq!(row[0], 0.5 * k as f64);
         assert!((row[1] - 1.0).abs() < 1e-12, "row {k}: {row:?}");
         let s = (nx - k) % nx; // -k modulo nx, then wrapped to (-nx/2, nx/2]
-        let expect = if 2 * s > nx { s as f64 - nx as f64 } else { s as f64 };
+        let expect = if 2 * s > nx {
+            s as f64 - nx as f64
+        } else {
+            s as f64
+        };
         assert_eq!((row[2], row[3]), (expect, 0.0), "row {k}");
     }
     let summary: serde_json::Value =
@@ -102,7 +113,11 @@ fn breathing_wave_is_stable_with_its_period() {
     npy::write(&frames, &[count, ny, nx], &data).unwrap();
     let out_dir = dir.path().join("out");
     let out = analyze(&[path(&frames), "--out", path(&out_dir), "--mean-removed"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
             .unwrap();
@@ -119,13 +134,22 @@ fn bad_inputs_are_one_line_errors() {
     let out = path(dir.path());
 
     npy::write(file("flat.npy"), &[4, 5], &[1.0; 20]).unwrap();
-    assert_one_line_error(&analyze(&[path(&file("flat.npy")), "--out", out]), "(T, ny, nx)");
+    assert_one_line_error(
+        &analyze(&[path(&file("flat.npy")), "--out", out]),
+        "(T, ny, nx)",
+    );
 
     npy::write(file("empty.npy"), &[0, 5, 5], &[]).unwrap();
-    assert_one_line_error(&analyze(&[path(&file("empty.npy")), "--out", out]), "non-empty");
+    assert_one_line_error(
+        &analyze(&[path(&file("empty.npy")), "--out", out]),
+        "non-empty",
+    );
 
     npy::write(file("hollow.npy"), &[3, 0, 5], &[]).unwrap();
-    assert_one_line_error(&analyze(&[path(&file("hollow.npy")), "--out", out]), "non-empty");
+    assert_one_line_error(
+        &analyze(&[path(&file("hollow.npy")), "--out", out]),
+        "non-empty",
+    );
 
     let mut data: Vec<f64> = (0..3 * 5 * 6).map(|k| (k % 7) as f64).collect();
     data[2 * 30 + 6 + 4] = f64::NAN;

@@ -232,17 +232,17 @@ impl Correlator {
                 shift_y: 0,
             });
         };
-        let (index, max) = self
-            .real
-            .iter()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |best, (k, &c)| {
-                if c > best.1 {
-                    (k, c)
-                } else {
-                    best
-                }
-            });
+        let (index, max) =
+            self.real
+                .iter()
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |best, (k, &c)| {
+                    if c > best.1 {
+                        (k, c)
+                    } else {
+                        best
+                    }
+                });
         let (sx, sy) = self.grid.ij(index);
         Ok(CorrelationPeak {
             cmax: max / norm,
@@ -339,7 +339,7 @@ impl Correlator {
             // The X transform of a real field is real at kx = 0 (and kx = nx/2): drop the
             // round-off imaginary parts the real inverse transform expects to be zero.
             spectrum[0].im = 0.0;
-            if nx % 2 == 0 {
+            if nx.is_multiple_of(2) {
                 spectrum[bins - 1].im = 0.0;
             }
             self.row_inverse
@@ -385,7 +385,9 @@ mod tests {
 
     #[test]
     fn transpose_round_trips() {
-        let src: Vec<Complex<f64>> = (0..12).map(|k| Complex::new(k as f64, -(k as f64))).collect();
+        let src: Vec<Complex<f64>> = (0..12)
+            .map(|k| Complex::new(k as f64, -(k as f64)))
+            .collect();
         let mut t = vec![Complex::new(0.0, 0.0); 12];
         let mut back = t.clone();
         transpose(&src, &mut t, 3, 4);
@@ -405,7 +407,10 @@ mod tests {
         ));
         assert!(Correlator::try_new(&g, &g.zeros(), Correlation::Paper).is_err());
         let mut c = Correlator::try_new(&g, &uniform, Correlation::Paper).unwrap();
-        assert!(matches!(c.correlate(&[1.0; 7]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            c.correlate(&[1.0; 7]),
+            Err(Error::ShapeMismatch { .. })
+        ));
         let mut nan = uniform.clone();
         nan[3] = f64::NAN;
         assert!(matches!(

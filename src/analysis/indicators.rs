@@ -26,9 +26,10 @@
 //!
 //! # Vanishing
 //!
-//! The potential has *extinguished* at the first sample whose spatial amplitude
-//! `max_X v - min_X v`, relative to the reference map's, is below
-//! [`Thresholds::vanish_amplitude`] (`vanish_time` reports it, whenever it happens). A
+//! The potential has *extinguished* at the first sample from which the spatial amplitude
+//! `max_X v - min_X v`, relative to the reference map's, stays below
+//! [`Thresholds::vanish_amplitude`] to the end of the series (`vanish_time` reports it,
+//! whenever it happens; a transient dip followed by new activity is not an extinction). A
 //! run is classified [`Classification::Vanishing`] when that sample is among the first
 //! [`Thresholds::vanish_window`] samples (paper §5: "within the first 500 time samples").
 //! For the paper's potential (rest 0, reference amplitude ≈ 1) the default `0.1` means
@@ -211,8 +212,8 @@ pub struct Indicators {
     pub cycles: usize,
     /// Standard deviation of the intervals over the last 50% of peaks (time units).
     pub period_std: Option<f64>,
-    /// Time of the first sample with the relative amplitude below the vanishing
-    /// threshold, if any.
+    /// Time of the first sample from which the relative amplitude stays below the
+    /// vanishing threshold, if any.
     pub vanish_time: Option<f64>,
     /// The classification.
     pub classification: Classification,
@@ -247,9 +248,7 @@ impl Indicators {
             .into_iter()
             .map(|k| (times[k], cmax[k]))
             .collect();
-        let vanish_index = relative_amplitude
-            .iter()
-            .position(|&a| a < thresholds.vanish_amplitude);
+        let vanish_index = extinction(relative_amplitude, thresholds.vanish_amplitude);
         let shape = PeakShape::of(&peaks);
         let classification = classify(&shape, vanish_index, thresholds);
         Ok(Self {
@@ -287,9 +286,7 @@ impl PeakShape {
         let late_intervals = intervals.get(late..).unwrap_or_default().to_vec();
         let values: Vec<f64> = peaks.iter().map(|p| p.1).collect();
         let peak_ratio = match (mean(&values[late..]), mean(&values[..n / 2])) {
-            (Some(late_mean), Some(early_mean)) if early_mean > 0.0 => {
-                Some(late_mean / early_mean)
-            }
+            (Some(late_mean), Some(early_mean)) if early_mean > 0.0 => Some(late_mean / early_mean),
             _ => None,
         };
         Self {
@@ -322,6 +319,15 @@ fn classify(shape: &PeakShape, vanish_index: Option<usize>, th: &Thresholds) -> 
         Classification::Unstable {
             subcase: UnstableKind::Aperiodic,
         }
+    }
+}
+
+/// The first sample from which the amplitude stays below `threshold` to the end.
+fn extinction(amplitude: &[f64], threshold: f64) -> Option<usize> {
+    let alive = |a: &f64| *a >= threshold;
+    match amplitude.iter().rposition(alive) {
+        None => (!amplitude.is_empty()).then_some(0),
+        Some(last) => (last + 1 < amplitude.len()).then_some(last + 1),
     }
 }
 
@@ -440,7 +446,10 @@ mod tests {
     #[test]
     fn statistics_match_hand_values() {
         assert_eq!(std_dev(&[1.0, 3.0]), Some(1.0));
-        assert_eq!(least_squares_slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]), Some(2.0));
+        assert_eq!(
+            least_squares_slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]),
+            Some(2.0)
+        );
         assert_eq!(least_squares_slope(&[(0.0, 1.0)]), None);
     }
 
