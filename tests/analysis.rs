@@ -442,6 +442,12 @@ fn extinction_within_the_window_is_vanishing() {
     let late = indicators(&c, &extinct_after(550));
     assert_eq!(late.vanish_time, Some(550.0));
     assert_eq!(late.classification, Classification::Stable);
+    // a transient dip followed by activity is not an extinction
+    let mut dip = vec![0.97; len];
+    dip[100..110].fill(0.02);
+    let revived = indicators(&c, &dip);
+    assert_eq!(revived.vanish_time, None);
+    assert_eq!(revived.classification, Classification::Stable);
 }
 
 #[test]

@@ -339,7 +339,7 @@ impl Correlator {
             // The X transform of a real field is real at kx = 0 (and kx = nx/2): drop the
             // round-off imaginary parts the real inverse transform expects to be zero.
             spectrum[0].im = 0.0;
-            if nx % 2 == 0 {
+            if nx.is_multiple_of(2) {
                 spectrum[bins - 1].im = 0.0;
             }
             self.row_inverse
