@@ -22,6 +22,9 @@
 //!
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
 #![warn(missing_docs)]
+// Negated comparisons (`!(x > 0.0)`) are used on purpose: they are true for NaN, which is
+// how the crate rejects non-finite values in one test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
 pub mod conduction;

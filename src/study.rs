@@ -428,7 +428,7 @@ struct CheckpointObserver {
 impl Observer for CheckpointObserver {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         let state = sample.state;
-        if self.every == 0 || state.intervals % self.every != 0 {
+        if self.every == 0 || !state.intervals.is_multiple_of(self.every) {
             return Ok(());
         }
         let meta = Metadata::new(

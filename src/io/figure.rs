@@ -204,7 +204,7 @@ pub(crate) fn tick_label(v: f64, span: f64) -> String {
     if span == 0.0 || !span.is_finite() {
         return format!("{v}");
     }
-    if span >= 1e6 || span < 1e-4 {
+    if !(1e-4..1e6).contains(&span) {
         return format!("{v:.2e}");
     }
     let decimals = (-(span / 5.0).log10().floor()).clamp(0.0, 8.0) as usize;

@@ -260,10 +260,10 @@ fn element_contribution<E: StrainEnergy>(
         out.energy += w * resp.energy;
         out.tangent_sum += resp.tangent;
         let dn = lattice.shape_gradients(g);
-        for a in 0..4 {
+        for (a, dna) in dn.iter().enumerate() {
             for c in 0..2 {
                 out.residual[2 * a + c] +=
-                    w * (resp.stress[(c, 0)] * dn[a].x + resp.stress[(c, 1)] * dn[a].y);
+                    w * (resp.stress[(c, 0)] * dna.x + resp.stress[(c, 1)] * dna.y);
             }
         }
         if let Some(b) = body {
