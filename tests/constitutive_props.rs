@@ -16,12 +16,12 @@
 
 use cardiomech::constitutive::rank_one::{legendre_hadamard, min_legendre_hadamard};
 use cardiomech::constitutive::strategies::{
-    deformation_gradient, material_point, passive_point, rotation, safe_deformation_gradient,
-    unit_vector,
+    deformation_gradient, material_point, passive_point, rotation, rotation_by,
+    safe_deformation_gradient, unit_vector,
 };
 use cardiomech::constitutive::{
-    ActiveStress, HolzapfelOgden, Mat2, MaterialPoint, PassiveEnergy, Response, StrainEnergy,
-    Tangent, Vec2,
+    ActiveStrain, ActiveStress, HolzapfelOgden, Mat2, MaterialPoint, NeoHookean, PaperMaterial,
+    PassiveEnergy, QuadraticPenalty, Response, StrainEnergy, Tangent, Vec2,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngSeed, TestCaseError};
@@ -144,21 +144,19 @@ macro_rules! strain_energy_properties {
     )*};
 }
 
-// Adding a law is one line here.
+// Adding a law is one line here (an entry may wrap).
 strain_energy_properties! {
+    neo_hookean_passive => Passive(NeoHookean { mu: 2000.0 }), passive_cases(), anywhere;
     holzapfel_ogden_passive => Passive(holzapfel_ogden()), passive_cases(), off_fibre_switch;
-    active_stress_on_holzapfel_ogden =>
+    paper_material => PaperMaterial::paper(), active_cases(), anywhere;
+    active_strain_holzapfel_ogden =>
+        ActiveStrain::new(holzapfel_ogden(), QuadraticPenalty { alpha: 50.0 }),
+        active_cases(), off_fibre_switch;
+    active_stress_paper =>
+        ActiveStress::try_new(PaperMaterial::paper(), 3000.0).unwrap(), passive_cases(), anywhere;
+    active_stress_holzapfel_ogden =>
         ActiveStress::try_new(Passive(holzapfel_ogden_paper_units()), 3000.0).unwrap(),
         passive_cases(), off_fibre_switch;
-    // --- laws of the mechanics helper (src/constitutive/{neo_hookean,active_strain}.rs),
-    // --- added once its branch is merged:
-    // neo_hookean_passive => Passive(NeoHookean { mu: 2000.0 }), passive_cases(), anywhere;
-    // paper_material => PaperMaterial::paper(), active_cases(), anywhere;
-    // active_strain_holzapfel_ogden =>
-    //     ActiveStrain::new(holzapfel_ogden(), QuadraticPenalty { alpha: 50.0 }),
-    //     active_cases(), off_fibre_switch;
-    // active_stress_paper => ActiveStress::try_new(PaperMaterial::paper(), 3000.0).unwrap(),
-    //     passive_cases(), anywhere;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -313,4 +311,162 @@ fn check_spherical_reference_stress<E: StrainEnergy>(
     let p = law.stress(&Mat2::identity(), &MaterialPoint::passive(*fibre));
     let deviator = p - 0.5 * p.trace() * Mat2::identity();
     ensure_close("dev P(I)", deviator.norm(), p.norm(), EXACT_TOL)
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Holzapfel–Ogden with `b = 0` and no fibres is the neo-Hookean law with `mu = a`
+    /// (an independent implementation).
+    #[test]
+    fn holzapfel_ogden_reduces_to_neo_hookean((fe, at) in passive_cases()) {
+        let ho = HolzapfelOgden::try_new(2000.0, 0.0, 0.0, 16.0).unwrap();
+        let r_ho = ho.evaluate(&fe, &at.fibre);
+        let r_nh = NeoHookean { mu: 2000.0 }.evaluate(&fe, &at.fibre);
+        let scale = r_nh.energy.abs() + stress_scale(&r_nh);
+        ensure_close("energy", (r_ho.energy - r_nh.energy).abs(), scale, EXACT_TOL)?;
+        ensure_close("stress", (r_ho.stress - r_nh.stress).norm(), scale, EXACT_TOL)?;
+        ensure_close("tangent", (r_ho.tangent - r_nh.tangent).norm(), scale, EXACT_TOL)?;
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Rank-one convexity (Appendix B, SPEC §6.4)
+// ---------------------------------------------------------------------------------------
+
+/// Directions sampled by the rank-one minimiser.
+const RANK_ONE_SAMPLES: usize = 256;
+
+/// Upper bound of the sampler's excess over the true minimum for a form whose dependence
+/// on the angle of `b` is `c0 + spread * sin^2(angle - angle*)`: grid spacing `pi/N`.
+fn sampling_excess(spread: f64) -> f64 {
+    spread
+        * (std::f64::consts::PI / (2.0 * RANK_ONE_SAMPLES as f64))
+            .sin()
+            .powi(2)
+}
+
+/// Any `F` with `J > 0` in a wide range, including strong compressions.
+fn wide_deformation_gradient() -> impl Strategy<Value = Mat2> {
+    deformation_gradient(0.1..3.0, 0.05..3.0)
+}
+
+/// Smallest singular value of `F`.
+fn sigma_min(f: &Mat2) -> f64 {
+    f.singular_values().min()
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Active-strain neo-Hookean: `H : A : H = mu Jo |a|^2 |Fo^-T b|^2 + alpha J^2 s^2`
+    /// (s = b . F^-1 a), and its minimum over unit vectors is `mu Jo > 0` for every `F`
+    /// and contractile `gamma`.
+    #[test]
+    fn active_strain_neo_hookean_is_strongly_elliptic(
+        f in wide_deformation_gradient(),
+        at in material_point(),
+        a in unit_vector(),
+        b in unit_vector(),
+    ) {
+        let law = PaperMaterial::paper();
+        let (mu, alpha) = (PaperMaterial::PAPER_MU, PaperMaterial::PAPER_ALPHA);
+        let tangent = law.tangent(&f, &at);
+        let (jo, j) = (at.fo.determinant(), f.determinant());
+        let fo_inv_t = at.fo.try_inverse().unwrap().transpose();
+        let s = b.dot(&(f.try_inverse().unwrap() * a));
+        let exact = mu * jo * (fo_inv_t * b).norm_squared() + alpha * j * j * s * s;
+        let form = legendre_hadamard(&tangent, &a, &b);
+        ensure_close("H:A:H vs closed form", (form - exact).abs(), tangent.norm(), EXACT_TOL)?;
+
+        let min = min_legendre_hadamard(&tangent, RANK_ONE_SAMPLES).unwrap();
+        let spread = mu * jo * (1.0 / (jo * jo) - 1.0);
+        prop_assert!(min.value > 0.0);
+        let slack = EXACT_TOL * tangent.norm();
+        prop_assert!(min.value >= mu * jo - slack, "{} < mu Jo = {}", min.value, mu * jo);
+        prop_assert!(min.value <= mu * jo + sampling_excess(spread) + slack);
+    }
+
+    /// Active-strain Holzapfel–Ogden: `W` convex in `Fe`, so the form is at least
+    /// `Jo a exp(b (I1e - 2))` for unit `a`, `b`.
+    #[test]
+    fn active_strain_holzapfel_ogden_is_strongly_elliptic((f, at) in active_cases()) {
+        let ho = holzapfel_ogden_paper_units();
+        let law = ActiveStrain::new(ho, QuadraticPenalty { alpha: PaperMaterial::PAPER_ALPHA });
+        let tangent = law.tangent(&f, &at);
+        let fe = f * at.fo.try_inverse().unwrap();
+        let bound = at.fo.determinant() * ho.a() * (ho.b() * (fe.norm_squared() - 2.0)).exp();
+        let min = min_legendre_hadamard(&tangent, RANK_ONE_SAMPLES).unwrap();
+        prop_assert!(min.value >= bound * (1.0 - 1e-9), "{} < bound {}", min.value, bound);
+    }
+
+    /// Eq. (B.4): the active stress `T F^-T` adds `-T (b . F^-1 a)^2` to the form.
+    #[test]
+    fn active_stress_adds_minus_t_s_squared(
+        f in wide_deformation_gradient(),
+        at in material_point(),
+        a in unit_vector(),
+        b in unit_vector(),
+        tension in 0.0..5000.0,
+    ) {
+        let passive = PaperMaterial::paper();
+        let law = ActiveStress::try_new(passive, tension).unwrap();
+        let (a_total, a_passive) = (law.tangent(&f, &at), passive.tangent(&f, &at));
+        let s = b.dot(&(f.try_inverse().unwrap() * a));
+        let added = legendre_hadamard(&a_total, &a, &b) - legendre_hadamard(&a_passive, &a, &b);
+        let scale = a_total.norm() + a_passive.norm();
+        ensure_close("active part of H:A:H", (added + tension * s * s).abs(), scale, EXACT_TOL)?;
+    }
+
+    /// Active stress on the paper's passive law: the minimum of the form over unit vectors
+    /// is `mu + min(0, (alpha J^2 - T) / sigma_min(F)^2)`.
+    #[test]
+    fn active_stress_rank_one_minimum_has_the_closed_form(
+        f in wide_deformation_gradient(),
+        tension in 0.0..8000.0,
+    ) {
+        let (mu, alpha) = (PaperMaterial::PAPER_MU, PaperMaterial::PAPER_ALPHA);
+        let law = ActiveStress::try_new(PaperMaterial::paper(), tension).unwrap();
+        let tangent = law.tangent(&f, &MaterialPoint::passive(Vec2::x()));
+        let j = f.determinant();
+        let c = alpha * j * j - tension;
+        let smin = sigma_min(&f);
+        let exact = mu + (c / (smin * smin)).min(0.0);
+        let min = min_legendre_hadamard(&tangent, RANK_ONE_SAMPLES).unwrap();
+        let spread = c.abs() * (1.0 / (smin * smin));
+        let scale = EXACT_TOL * tangent.norm();
+        prop_assert!(min.value >= exact - scale, "{} < exact {}", min.value, exact);
+        let excess = sampling_excess(spread) + scale;
+        prop_assert!(min.value <= exact + excess, "{} >> exact {}", min.value, exact);
+    }
+
+    /// SPEC §6.4: for every active tension `T > 0` there is a compression where the
+    /// active-stress material violates the Legendre–Hadamard condition; the sampler finds
+    /// the rank-one direction, and the active-strain law at the same `F` does not.
+    #[test]
+    fn active_stress_violates_legendre_hadamard(
+        tension in 1.0f64..2000.0,
+        fill in 0.05f64..0.9,
+        l2 in 0.9f64..1.2,
+        theta in 0.0..std::f64::consts::PI,
+        q in rotation(),
+    ) {
+        let (mu, alpha) = (PaperMaterial::PAPER_MU, PaperMaterial::PAPER_ALPHA);
+        // F = q R diag(eps, l2) R^T with eps^2 (alpha l2^2 + mu) = fill * T < T.
+        let eps = (fill * tension / (alpha * l2 * l2 + mu)).sqrt();
+        let axes = rotation_by(theta);
+        let f = q * axes * Mat2::new(eps, 0.0, 0.0, l2) * axes.transpose();
+        let point = MaterialPoint::passive(Vec2::x());
+        let law = ActiveStress::try_new(PaperMaterial::paper(), tension).unwrap();
+        let tangent = law.tangent(&f, &point);
+        let min = min_legendre_hadamard(&tangent, RANK_ONE_SAMPLES).unwrap();
+        prop_assert!(min.value < 0.0, "no negative direction: min {}", min.value);
+        prop_assert!(legendre_hadamard(&tangent, &min.a, &min.b) < 0.0);
+        let expected = (alpha * l2 * l2 + mu) * (1.0 - 1.0 / fill);
+        let (spread, scale) = (tension / (eps * eps), EXACT_TOL * tangent.norm());
+        let within = expected - scale..=expected + sampling_excess(spread) + scale;
+        prop_assert!(within.contains(&min.value), "{} vs closed form {}", min.value, expected);
+        let elastic = PaperMaterial::paper().tangent(&f, &point);
+        prop_assert!(min_legendre_hadamard(&elastic, RANK_ONE_SAMPLES).unwrap().value > 0.0);
+    }
 }

@@ -1,17 +1,28 @@
-//! [`proptest`] strategies for constitutive laws: deformation gradients, rotations, unit
-//! fibre vectors, activations and material points (feature `proptest-strategies`).
+//! [`proptest`](mod@proptest) strategies for constitutive laws: deformation gradients,
+//! rotations, unit fibre vectors, activations and material points (feature
+//! `proptest-strategies`).
 //!
 //! They let a user property-test their own [`super::StrainEnergy`] the way the crate tests
 //! its laws (`tests/constitutive_props.rs`):
 //!
-//! ```ignore
-//! use cardiomech::constitutive::strategies::{material_point, safe_deformation_gradient};
-//! proptest::proptest! {
-//!     #[test]
-//!     fn my_law_is_frame_indifferent(f in safe_deformation_gradient(), at in material_point()) {
-//!         // ...
+//! ```
+//! use cardiomech::constitutive::strategies::{material_point, rotation, safe_deformation_gradient};
+//! use cardiomech::constitutive::{PaperMaterial, StrainEnergy};
+//! use proptest::prelude::*;
+//!
+//! proptest! {
+//!     // in a test file, put `#[test]` on the function instead of calling it
+//!     fn frame_indifferent(
+//!         f in safe_deformation_gradient(),
+//!         at in material_point(),
+//!         q in rotation(),
+//!     ) {
+//!         let law = PaperMaterial::paper(); // your law here
+//!         let (psi, psi_q) = (law.energy(&f, &at), law.energy(&(q * f), &at));
+//!         prop_assert!((psi - psi_q).abs() <= 1e-10 * psi.abs().max(1.0));
 //!     }
 //! }
+//! frame_indifferent();
 //! ```
 
 use std::f64::consts::{PI, TAU};
