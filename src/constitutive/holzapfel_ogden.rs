@@ -45,12 +45,30 @@ use crate::error::{ensure_non_negative, ensure_positive, Result};
 ///
 /// Moduli `a`, `a_f` are in stress units (per unit reference area in 2D); exponents
 /// `b`, `b_f` are dimensionless.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "HolzapfelOgdenParams")]
 pub struct HolzapfelOgden {
     a: f64,
     b: f64,
     a_f: f64,
     b_f: f64,
+}
+
+/// Unchecked parameters of [`HolzapfelOgden`], as read from a configuration.
+#[derive(serde::Deserialize)]
+struct HolzapfelOgdenParams {
+    a: f64,
+    b: f64,
+    a_f: f64,
+    b_f: f64,
+}
+
+impl TryFrom<HolzapfelOgdenParams> for HolzapfelOgden {
+    type Error = crate::Error;
+
+    fn try_from(p: HolzapfelOgdenParams) -> Result<Self> {
+        Self::try_new(p.a, p.b, p.a_f, p.b_f)
+    }
 }
 
 impl HolzapfelOgden {
@@ -231,6 +249,15 @@ mod tests {
         assert!(HolzapfelOgden::try_new(1.0, 1.0, f64::NAN, 1.0).is_err());
         assert!(HolzapfelOgden::try_new(1.0, 1.0, 1.0, f64::INFINITY).is_err());
         assert!(HolzapfelOgden::MYOCARDIUM_2009.scaled(-2.0).is_err());
+    }
+
+    #[test]
+    fn deserialisation_is_validated() {
+        let ok = r#"{"a": 0.059, "b": 8.023, "a_f": 18.472, "b_f": 16.026}"#;
+        let law: HolzapfelOgden = serde_json::from_str(ok).unwrap();
+        assert_eq!(law, HolzapfelOgden::MYOCARDIUM_2009);
+        let bad = r#"{"a": -1.0, "b": 8.023, "a_f": 18.472, "b_f": 16.026}"#;
+        assert!(serde_json::from_str::<HolzapfelOgden>(bad).is_err());
     }
 
     #[test]
