@@ -38,9 +38,7 @@ fn random_tensor_field(rng: &mut XorShift, n: usize) -> [Vec<f64>; 3] {
     let mut k = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     for idx in 0..n {
         let t = random_spd(rng);
-        k[0][idx] = t.xx;
-        k[1][idx] = t.yy;
-        k[2][idx] = t.xy;
+        [k[0][idx], k[1][idx], k[2][idx]] = [t.xx, t.yy, t.xy];
     }
     k
 }
