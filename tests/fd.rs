@@ -35,10 +35,16 @@ fn random_spd(rng: &mut XorShift) -> SymmetricTensor {
 
 /// `(kxx, kyy, kxy)` fields of random SPD tensors.
 fn random_tensor_field(rng: &mut XorShift, n: usize) -> [Vec<f64>; 3] {
-    let mut k = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-    for idx in 0..n {
+    let mut k = [
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    ];
+    for _ in 0..n {
         let t = random_spd(rng);
-        [k[0][idx], k[1][idx], k[2][idx]] = [t.xx, t.yy, t.xy];
+        k[0].push(t.xx);
+        k[1].push(t.yy);
+        k[2].push(t.xy);
     }
     k
 }

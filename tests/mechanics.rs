@@ -91,9 +91,9 @@ fn activation_along_x_only_converges_to_the_1d_solution() {
         let exact = exact_1d(gamma, &xs);
         let mut err: f64 = 0.0;
         for j in 0..4 {
-            for i in 0..nx {
+            for (i, exact_i) in exact.iter().enumerate() {
                 let p = g.idx(i, j);
-                err = err.max((u[2 * p] - exact[i]).abs()).max(u[2 * p + 1].abs());
+                err = err.max((u[2 * p] - exact_i).abs()).max(u[2 * p + 1].abs());
             }
         }
         errors.push(err);
