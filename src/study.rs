@@ -276,7 +276,9 @@ struct Recorder {
     newton_sum: f64,
     count: u64,
     candidates: Vec<(f64, f64, Vec<f64>)>,
-    previous: Option<(f64, f64, Vec<f64>)>,
+    /// Time, `Cmax` and map of the previous sample (the buffer is reused).
+    previous: Option<(f64, f64)>,
+    previous_map: Vec<f64>,
     rising: bool,
 }
 
@@ -295,16 +297,19 @@ impl Observer for Recorder {
         self.mean_j_sum += sample.report.mean_abs_j_minus_1;
         self.newton_sum += sample.report.newton.iterations as f64;
         self.count += 1;
-        // keep the frame of every local maximum of Cmax (a peak is confirmed one sample late)
-        let frame = (tissue.t(), peak.cmax, tissue.v().to_vec());
-        if let Some(prev) = self.previous.take() {
+        // keep the frame of every local maximum of Cmax (a peak is confirmed one sample
+        // late); only confirmed maxima are copied out of the reused buffer
+        if let Some((t_prev, c_prev)) = self.previous {
             let was_rising = self.rising;
-            self.rising = frame.1 > prev.1;
+            self.rising = peak.cmax > c_prev;
             if was_rising && !self.rising {
-                self.candidates.push(prev);
+                self.candidates
+                    .push((t_prev, c_prev, self.previous_map.clone()));
             }
         }
-        self.previous = Some(frame);
+        self.previous = Some((tissue.t(), peak.cmax));
+        self.previous_map.clear();
+        self.previous_map.extend_from_slice(tissue.v());
         Ok(())
     }
 }
@@ -364,6 +369,7 @@ pub fn run_case(
         count: 0,
         candidates: Vec::new(),
         previous: None,
+        previous_map: Vec::with_capacity(grid.len()),
         rising: false,
     };
     recorder.trace.reserve(intervals as usize + 1);
