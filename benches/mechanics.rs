@@ -56,7 +56,13 @@ fn kernels(c: &mut Criterion) {
         let (problem, u) = (mech.problem(), mech.displacement());
         let mut asm = Assembler::try_new(problem.lattice()).unwrap();
         asm.assemble(problem, u).unwrap();
-        group.bench_function(BenchmarkId::new("assembly", n), |b| {
+        group.bench_function(BenchmarkId::new("assembly_residual", n), |b| {
+            b.iter(|| asm.assemble_residual(problem, u).unwrap())
+        });
+        group.bench_function(BenchmarkId::new("assembly_linearisation", n), |b| {
+            b.iter(|| asm.assemble_linearisation(problem, u).unwrap())
+        });
+        group.bench_function(BenchmarkId::new("assembly_with_matrix", n), |b| {
             b.iter(|| asm.assemble(problem, u).unwrap())
         });
         let rhs: Vec<f64> = (0..u.len())
@@ -64,9 +70,13 @@ fn kernels(c: &mut Criterion) {
             .collect();
         let mut rhs = rhs;
         cardiomech::mechanics::linear::remove_mean(&mut rhs);
+        let mut y = vec![0.0; rhs.len()];
+        group.bench_function(BenchmarkId::new("matrix_free_product", n), |b| {
+            b.iter(|| asm.apply_tangent(&rhs, &mut y))
+        });
         let mut chol = PinnedCholesky::try_new(&asm).unwrap();
         group.bench_function(BenchmarkId::new("cholesky_factorise", n), |b| {
-            b.iter(|| chol.factorise(&asm).unwrap())
+            b.iter(|| chol.factorise(&mut asm).unwrap())
         });
         let mut x = rhs.clone();
         group.bench_function(BenchmarkId::new("cholesky_solve", n), |b| {
@@ -79,7 +89,7 @@ fn kernels(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("fft_cg_solve_rtol1e-8", n), |b| {
             b.iter(|| {
                 x.copy_from_slice(&rhs);
-                cg.solve(&asm, &mut x, 1e-8).unwrap()
+                cg.solve(&mut asm, &mut x, 1e-8).unwrap()
             })
         });
     }

@@ -32,14 +32,12 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: cardiomech::Result<()> = match cli.command {
-        Command::Cell(args) => cli::cell::run(args),
-        Command::Rigid(args) => cli::rigid::run(args),
-        Command::Mech(args) => cli::mech::run(args),
-        Command::Analyze(args) => cli::analyze::run(args),
-        Command::Init(args) => cli::init::run(args),
-        Command::Run(args) => cli::run::run(args),
-        Command::Config(args) => cli::config::run(args),
+    // Run the command on a worker of a rayon pool (sized by RAYON_NUM_THREADS or the
+    // cores): every parallel loop of the steppers is then a cheap fork-join on a worker
+    // instead of an injection from the outside that waits for a sleeping thread to wake.
+    let result = match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| dispatch(cli.command)),
+        Err(e) => Err(cardiomech::Error::Config(format!("thread pool: {e}"))),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -47,5 +45,17 @@ fn main() -> std::process::ExitCode {
             eprintln!("error: {e}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+fn dispatch(command: Command) -> cardiomech::Result<()> {
+    match command {
+        Command::Cell(args) => cli::cell::run(args),
+        Command::Rigid(args) => cli::rigid::run(args),
+        Command::Mech(args) => cli::mech::run(args),
+        Command::Analyze(args) => cli::analyze::run(args),
+        Command::Init(args) => cli::init::run(args),
+        Command::Run(args) => cli::run::run(args),
+        Command::Config(args) => cli::config::run(args),
     }
 }

@@ -364,3 +364,58 @@ fn too_few_iterations_and_bad_activations_are_errors() {
         Err(Error::ShapeMismatch { .. })
     ));
 }
+
+/// The matrix-free tangent product equals the assembled sparse tangent times the vector
+/// and the central finite difference of the residual; a residual-only evaluation gives
+/// bitwise the residual of a full one.
+#[test]
+fn matrix_free_tangent_is_the_derivative_of_the_residual() {
+    use cardiomech::mechanics::assembly::Assembler;
+    let g = grid(12, 10);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.3);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.2 * v).collect();
+    let mut problem =
+        MechanicsProblem::try_new(g, PaperMaterial::paper(), FibreField::paper()).unwrap();
+    problem.set_activation(&gamma).unwrap();
+    let n = 2 * g.len();
+    let u: Vec<f64> = (0..n).map(|k| 0.3 * ((k as f64) * 0.7).sin()).collect();
+    let x: Vec<f64> = (0..n).map(|k| ((k as f64) * 1.3).cos()).collect();
+    let mut asm = Assembler::try_new(problem.lattice()).unwrap();
+    asm.assemble_linearisation(&problem, &u).unwrap();
+    let residual = asm.residual().to_vec();
+    let mut kx = vec![0.0; n];
+    asm.apply_tangent(&x, &mut kx);
+    let scale = kx.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    // the sparse matrix
+    let k = asm.tangent();
+    let (cp, ri, val) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
+    let mut sparse = vec![0.0; n];
+    for col in 0..n {
+        for s in cp[col]..cp[col + 1] {
+            sparse[ri[s]] += val[s] * x[col];
+        }
+    }
+    let diff = kx
+        .iter()
+        .zip(&sparse)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(diff <= 1e-12 * scale, "sparse vs matrix-free: {diff:e}");
+    // central differences of the residual (a quadratic error in eps)
+    let eps = 1e-5;
+    let shifted = |sign: f64, asm: &mut Assembler| {
+        let w: Vec<f64> = u.iter().zip(&x).map(|(u, x)| u + sign * eps * x).collect();
+        asm.assemble_residual(&problem, &w).unwrap();
+        asm.residual().to_vec()
+    };
+    let (plus, minus) = (shifted(1.0, &mut asm), shifted(-1.0, &mut asm));
+    let fd_err = (0..n)
+        .map(|i| ((plus[i] - minus[i]) / (2.0 * eps) - kx[i]).abs())
+        .fold(0.0_f64, f64::max);
+    assert!(
+        fd_err <= 1e-6 * scale,
+        "finite differences: {fd_err:e} of {scale:e}"
+    );
+    // the residual-only path agrees bitwise with the full one
+    asm.assemble_residual(&problem, &u).unwrap();
+    assert_eq!(asm.residual(), &residual[..]);
+}

@@ -80,60 +80,102 @@ impl PaperMaterial {
     }
 }
 
-/// `M` with `vec(X G) = M vec(X)` for 2x2 `X` (row-major flattening).
+/// The 2x2 block `(r, c)` of a tangent: entries `(2r + i, 2c + j)`.
 #[inline]
-fn right_multiplication(g: &Mat2) -> Tangent {
-    let mut m = Tangent::zeros();
-    for c in 0..2 {
-        for d in 0..2 {
-            for l in 0..2 {
-                m[(2 * c + d, 2 * c + l)] = g[(l, d)];
-            }
+fn block(t: &Tangent, r: usize, c: usize) -> Mat2 {
+    Mat2::new(
+        t[(2 * r, 2 * c)],
+        t[(2 * r, 2 * c + 1)],
+        t[(2 * r + 1, 2 * c)],
+        t[(2 * r + 1, 2 * c + 1)],
+    )
+}
+
+/// `Jo M^T C M` in blocks: with `M = blockdiag(G^T, G^T)` (`vec(X G) = M vec(X)` for the
+/// row-major flattening), block `(c, k)` is `Jo G C_ck G^T`.
+#[inline]
+fn pulled_back_tangent(c: &Tangent, g: &Mat2, jo: f64) -> Tangent {
+    let (jg, gt) = (jo * g, g.transpose());
+    let mut out = Tangent::zeros();
+    for r in 0..2 {
+        for k in 0..2 {
+            let b = jg * block(c, r, k) * gt;
+            out[(2 * r, 2 * k)] = b[(0, 0)];
+            out[(2 * r, 2 * k + 1)] = b[(0, 1)];
+            out[(2 * r + 1, 2 * k)] = b[(1, 0)];
+            out[(2 * r + 1, 2 * k + 1)] = b[(1, 1)];
         }
     }
-    m
+    out
 }
 
-/// `cof F = [[F22, -F21], [-F12, F11]]` flattened row-major.
+/// `cof F = [[F22, -F21], [-F12, F11]] = J F^-T`.
 #[inline]
-fn cofactor_flat(f: &Mat2) -> nalgebra::Vector4<f64> {
-    nalgebra::Vector4::new(f[(1, 1)], -f[(1, 0)], -f[(0, 1)], f[(0, 0)])
+fn cofactor(f: &Mat2) -> Mat2 {
+    Mat2::new(f[(1, 1)], -f[(1, 0)], -f[(0, 1)], f[(0, 0)])
 }
 
-/// Derivative of the flattened cofactor, `D = d vec(cof F) / d vec(F)`.
+/// Adds the volumetric tangent `U'' vec(cof F) vec(cof F)^T + U' D` to `a`, where
+/// `D = d vec(cof F) / d vec(F)` has the non-zeros `D[0,3] = D[3,0] = 1`,
+/// `D[1,2] = D[2,1] = -1`.
 #[inline]
-fn cofactor_derivative() -> Tangent {
-    let mut d = Tangent::zeros();
-    d[(0, 3)] = 1.0;
-    d[(3, 0)] = 1.0;
-    d[(1, 2)] = -1.0;
-    d[(2, 1)] = -1.0;
-    d
+fn add_volumetric_tangent(a: &mut Tangent, cof: &Mat2, du: f64, d2u: f64) {
+    let v = [cof[(0, 0)], cof[(0, 1)], cof[(1, 0)], cof[(1, 1)]];
+    for r in 0..4 {
+        for c in 0..4 {
+            a[(r, c)] += d2u * v[r] * v[c];
+        }
+    }
+    a[(0, 3)] += du;
+    a[(3, 0)] += du;
+    a[(1, 2)] -= du;
+    a[(2, 1)] -= du;
+}
+
+/// The parts of the active deformation a material point needs: `G = Fo^-1`, `Jo` and
+/// the fibre direction `Fo n / |Fo n|` in the intermediate configuration.
+struct ActivePart {
+    g: Mat2,
+    jo: f64,
+    fibre: Vec2,
+}
+
+impl ActivePart {
+    #[inline]
+    fn of(at: &MaterialPoint) -> Self {
+        // Fo is invertible for admissible activations (Jo > 0); a singular Fo yields
+        // non-finite values that the solver reports as a non-finite residual.
+        let jo = at.fo.determinant();
+        let g = Mat2::new(at.fo[(1, 1)], -at.fo[(0, 1)], -at.fo[(1, 0)], at.fo[(0, 0)]) / jo;
+        let fibre = at.fo * at.fibre;
+        Self {
+            g,
+            jo,
+            fibre: fibre / fibre.norm(),
+        }
+    }
 }
 
 impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> {
     fn evaluate(&self, f: &Mat2, at: &MaterialPoint) -> Response {
-        let jo = at.fo.determinant();
-        // Fo is invertible for admissible activations (Jo > 0); a singular Fo yields
-        // non-finite values that the solver reports as a non-finite residual.
-        let g = at.fo.try_inverse().unwrap_or(Mat2::from_element(f64::NAN));
-        let fibre_o = at.fo * at.fibre;
-        let fibre_o: Vec2 = fibre_o / fibre_o.norm();
-        let passive = self.passive.evaluate(&(f * g), &fibre_o);
-        let j = f.determinant();
-        let (u, du, d2u) = self.volumetric.evaluate(j);
-        let cof = cofactor_flat(f);
-        let m = right_multiplication(&g);
-        let stress =
-            jo * passive.stress * g.transpose() + du * Mat2::new(cof[0], cof[1], cof[2], cof[3]);
-        let tangent = jo * m.transpose() * passive.tangent * m
-            + d2u * cof * cof.transpose()
-            + du * cofactor_derivative();
+        let ActivePart { g, jo, fibre } = ActivePart::of(at);
+        let passive = self.passive.evaluate(&(f * g), &fibre);
+        let (u, du, d2u) = self.volumetric.evaluate(f.determinant());
+        let cof = cofactor(f);
+        let mut tangent = pulled_back_tangent(&passive.tangent, &g, jo);
+        add_volumetric_tangent(&mut tangent, &cof, du, d2u);
         Response {
             energy: jo * passive.energy + u,
-            stress,
+            stress: jo * passive.stress * g.transpose() + du * cof,
             tangent,
         }
+    }
+
+    fn energy_and_stress(&self, f: &Mat2, at: &MaterialPoint) -> (f64, Mat2) {
+        let ActivePart { g, jo, fibre } = ActivePart::of(at);
+        let (w, s) = self.passive.energy_and_stress(&(f * g), &fibre);
+        let (u, du, _) = self.volumetric.evaluate(f.determinant());
+        (jo * w + u, jo * s * g.transpose() + du * cofactor(f))
     }
 }
 

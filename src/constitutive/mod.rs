@@ -80,12 +80,19 @@ pub trait StrainEnergy: Send + Sync {
 
     /// `Psi(F)`.
     fn energy(&self, f: &Mat2, at: &MaterialPoint) -> f64 {
-        self.evaluate(f, at).energy
+        self.energy_and_stress(f, at).0
     }
 
     /// `P = dPsi/dF`.
     fn stress(&self, f: &Mat2, at: &MaterialPoint) -> Mat2 {
-        self.evaluate(f, at).stress
+        self.energy_and_stress(f, at).1
+    }
+
+    /// `(Psi(F), P)` without the tangent: what a residual-only evaluation needs.
+    /// Override it when the tangent is the expensive part.
+    fn energy_and_stress(&self, f: &Mat2, at: &MaterialPoint) -> (f64, Mat2) {
+        let r = self.evaluate(f, at);
+        (r.energy, r.stress)
     }
 
     /// `dP/dF`.
@@ -100,6 +107,12 @@ pub trait PassiveEnergy: Send + Sync {
     /// `W(Fe)`, its stress `dW/dFe` and tangent `d^2 W / dFe^2`, with fibre direction
     /// `fibre` (unit, as seen by the intermediate configuration).
     fn evaluate(&self, fe: &Mat2, fibre: &Vec2) -> Response;
+
+    /// `(W(Fe), dW/dFe)` without the tangent; override it when that is cheaper.
+    fn energy_and_stress(&self, fe: &Mat2, fibre: &Vec2) -> (f64, Mat2) {
+        let r = self.evaluate(fe, fibre);
+        (r.energy, r.stress)
+    }
 }
 
 /// A volumetric energy `U(J)` penalising area change, `J = det F`.

@@ -41,6 +41,11 @@ impl PassiveEnergy for NeoHookean {
             tangent: self.mu * Tangent::identity(),
         }
     }
+
+    #[inline]
+    fn energy_and_stress(&self, fe: &Mat2, _fibre: &Vec2) -> (f64, Mat2) {
+        (0.5 * self.mu * (fe.norm_squared() - 2.0), self.mu * fe)
+    }
 }
 
 /// Quadratic volumetric penalty `U(J) = alpha/2 (J - 1)^2`, `U' = alpha (J - 1)`,

@@ -5,12 +5,21 @@
 //! `R_{a c} = sum_g w (P_{c j} dN_a/dX_j - b_c N_a)` and its Hessian the tangent
 //! `K_{(a c), (b d)} = sum_g w dN_a/dX_j A_{c j d l} dN_b/dX_l` — symmetric because `A` is.
 //!
+//! Three levels of evaluation share one pass over the elements:
+//! - [`Assembler::assemble_residual`]: energy and residual (a line-search trial);
+//! - [`Assembler::assemble_linearisation`]: also the tangent `A_g` at every quadrature
+//!   point, which is all the *matrix-free* product [`Assembler::apply_tangent`] needs
+//!   (`K x = sum_e sum_g w B_g^T A_g B_g x_e`, about 50 flops per point, far cheaper
+//!   than building the element matrices);
+//! - [`Assembler::assemble`]: also the sparse matrix `K` (for the direct solver), built by
+//!   [`Assembler::ensure_matrix`] from the stored point tangents.
+//!
 //! The sparsity pattern (each node couples with the 3 x 3 block of nodes around it, in
 //! both components: 18 entries per column) is built once as a
-//! [`SymbolicSparseColMat`], together with a slot map sending every entry of every
-//! element matrix to its position in the value array. Each evaluation computes the
-//! element contributions in parallel (rayon) into a per-element buffer, then scatters
-//! them serially in element order: the result does not depend on the thread count.
+//! [`SymbolicSparseColMat`], together with the list of element-matrix entries adding
+//! into every slot. Element contributions are computed in parallel (rayon) into
+//! per-element buffers and then summed per node (or per matrix slot) in a fixed order:
+//! results do not depend on the thread count.
 
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use rayon::prelude::*;
@@ -23,24 +32,24 @@ use super::problem::MechanicsProblem;
 
 const ELEMENT_ENTRIES: usize = ELEMENT_DOFS * ELEMENT_DOFS;
 
-/// What one element contributes.
+/// Shape gradients `dN_a/dX_j` at the quadrature points, `[g][a][j]` (the same for every
+/// element of the uniform lattice).
+type ShapeGradients = [[[f64; 2]; 4]; GAUSS_POINTS];
+
+/// What one element contributes to the energy and the residual.
 #[derive(Clone, Copy, Debug)]
-struct ElementContribution {
+struct ElementForces {
     energy: f64,
     residual: [f64; ELEMENT_DOFS],
-    stiffness: [f64; ELEMENT_ENTRIES],
-    tangent_sum: Tangent,
     /// Smallest `J` over the Gauss points and the Gauss point where it occurs.
     min_jacobian: (f64, usize),
 }
 
-impl Default for ElementContribution {
+impl Default for ElementForces {
     fn default() -> Self {
         Self {
             energy: 0.0,
             residual: [0.0; ELEMENT_DOFS],
-            stiffness: [0.0; ELEMENT_ENTRIES],
-            tangent_sum: Tangent::zeros(),
             min_jacobian: (f64::INFINITY, 0),
         }
     }
@@ -50,13 +59,30 @@ impl Default for ElementContribution {
 #[derive(Clone, Debug)]
 pub struct Assembler {
     pattern: SymbolicSparseColMat<usize>,
-    slots: Vec<usize>,
-    dofs: Vec<[usize; ELEMENT_DOFS]>,
+    /// For every matrix slot, the range of `slot_sources` holding the flat indices
+    /// (`64 e + entry`) of the element-matrix entries that add into it.
+    slot_ptr: Vec<usize>,
+    slot_sources: Vec<usize>,
+    /// Corner nodes of every element.
+    nodes: Vec<[usize; 4]>,
+    /// For every node, the `(element, corner)` pairs touching it as `4 e + a`, in
+    /// element order.
+    incidence: Vec<[usize; 4]>,
+    grad: ShapeGradients,
+    weight: f64,
     values: Vec<f64>,
     residual: Vec<f64>,
     energy: f64,
     mean_tangent: Tangent,
-    elements: Vec<ElementContribution>,
+    forces: Vec<ElementForces>,
+    /// `A = dP/dF` at every quadrature point of the last linearisation.
+    point_tangents: Vec<[Tangent; GAUSS_POINTS]>,
+    /// Element results of the matrix-free product.
+    products: Vec<[f64; ELEMENT_DOFS]>,
+    /// Element matrices (allocated on the first [`Assembler::ensure_matrix`]).
+    stiffness: Vec<f64>,
+    /// Whether `values` holds the matrix of the last linearisation.
+    matrix_current: bool,
 }
 
 impl Assembler {
@@ -85,27 +111,45 @@ impl Assembler {
             col_ptr.push(row_idx.len());
         }
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let slots = Self::slot_map(lattice, &pattern)?;
+        let (slot_ptr, slot_sources) = Self::slot_sources(lattice, &pattern)?;
         let nnz = pattern.row_idx().len();
-        let dofs = (0..lattice.n_elements())
-            .map(|e| {
-                let nodes = lattice.element_nodes(e);
-                std::array::from_fn(|l| 2 * nodes[l / 2] + l % 2)
-            })
-            .collect();
+        let n_elements = lattice.n_elements();
+        let nodes: Vec<[usize; 4]> = (0..n_elements).map(|e| lattice.element_nodes(e)).collect();
+        let mut incidence = vec![[0; 4]; grid.len()];
+        let mut filled = vec![0; grid.len()];
+        for (e, corners) in nodes.iter().enumerate() {
+            for (a, &p) in corners.iter().enumerate() {
+                incidence[p][filled[p]] = 4 * e + a;
+                filled[p] += 1;
+            }
+        }
+        let grad = std::array::from_fn(|g| lattice.shape_gradients(g).map(|dn| [dn.x, dn.y]));
         Ok(Self {
             pattern,
-            slots,
-            dofs,
+            slot_ptr,
+            slot_sources,
+            nodes,
+            incidence,
+            grad,
+            weight: lattice.weight(),
             values: vec![0.0; nnz],
             residual: vec![0.0; n],
             energy: 0.0,
             mean_tangent: Tangent::zeros(),
-            elements: vec![ElementContribution::default(); lattice.n_elements()],
+            forces: vec![ElementForces::default(); n_elements],
+            point_tangents: vec![[Tangent::zeros(); GAUSS_POINTS]; n_elements],
+            products: vec![[0.0; ELEMENT_DOFS]; n_elements],
+            stiffness: Vec::new(),
+            matrix_current: false,
         })
     }
 
-    fn slot_map(lattice: &Lattice, pattern: &SymbolicSparseColMat<usize>) -> Result<Vec<usize>> {
+    /// The inverse of the slot map (element-matrix entry -> matrix slot), as a CSR-like
+    /// list of sources per slot, in increasing source order.
+    fn slot_sources(
+        lattice: &Lattice,
+        pattern: &SymbolicSparseColMat<usize>,
+    ) -> Result<(Vec<usize>, Vec<usize>)> {
         let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
         let mut slots = Vec::with_capacity(lattice.n_elements() * ELEMENT_ENTRIES);
         for e in 0..lattice.n_elements() {
@@ -122,34 +166,97 @@ impl Assembler {
                 }
             }
         }
-        Ok(slots)
+        let mut ptr = vec![0; row_idx.len() + 1];
+        for &s in &slots {
+            ptr[s + 1] += 1;
+        }
+        for s in 0..row_idx.len() {
+            ptr[s + 1] += ptr[s];
+        }
+        let mut next = ptr.clone();
+        let mut sources = vec![0; slots.len()];
+        for (k, &s) in slots.iter().enumerate() {
+            sources[next[s]] = k;
+            next[s] += 1;
+        }
+        Ok((ptr, sources))
     }
 
-    /// Evaluates energy, residual and tangent at displacement `u` (interleaved, 2 per
-    /// node).
+    /// Evaluates energy and residual at displacement `u` (interleaved, 2 per node); the
+    /// stored linearisation is kept.
     ///
     /// # Errors
     /// [`Error::InvertedElement`] naming the node nearest to the first (in element order)
     /// quadrature point with `J <= 0`.
+    pub fn assemble_residual<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &[f64],
+    ) -> Result<()> {
+        self.forces
+            .par_iter_mut()
+            .with_min_len(64)
+            .enumerate()
+            .for_each(|(e, out)| *out = element_forces(problem, u, e, None));
+        self.finish_residual(problem.lattice())
+    }
+
+    /// Evaluates energy, residual and the tangent `A` at every quadrature point (the
+    /// linearisation used by [`Assembler::apply_tangent`]) at displacement `u`.
+    ///
+    /// # Errors
+    /// As [`Assembler::assemble_residual`].
+    pub fn assemble_linearisation<E: StrainEnergy>(
+        &mut self,
+        problem: &MechanicsProblem<E>,
+        u: &[f64],
+    ) -> Result<()> {
+        self.matrix_current = false;
+        self.forces
+            .par_iter_mut()
+            .zip(self.point_tangents.par_iter_mut())
+            .with_min_len(64)
+            .enumerate()
+            .for_each(|(e, (out, tangents))| {
+                *out = element_forces(problem, u, e, Some(tangents));
+            });
+        self.finish_residual(problem.lattice())?;
+        let sum = self
+            .point_tangents
+            .iter()
+            .flatten()
+            .fold(Tangent::zeros(), |s, a| s + a);
+        self.mean_tangent = sum / (self.point_tangents.len() * GAUSS_POINTS) as f64;
+        Ok(())
+    }
+
+    /// Evaluates energy, residual, point tangents and the sparse tangent matrix at `u`.
+    ///
+    /// # Errors
+    /// As [`Assembler::assemble_residual`].
     pub fn assemble<E: StrainEnergy>(
         &mut self,
         problem: &MechanicsProblem<E>,
         u: &[f64],
     ) -> Result<()> {
-        let lattice = problem.lattice();
-        self.elements
-            .par_iter_mut()
-            .with_min_len(64)
-            .enumerate()
-            .for_each(|(e, out)| element_contribution(problem, u, e, out));
+        self.assemble_linearisation(problem, u)?;
+        self.ensure_matrix();
+        Ok(())
+    }
+
+    fn finish_residual(&mut self, lattice: &Lattice) -> Result<()> {
         self.check_inversion(lattice)?;
-        self.scatter();
+        let forces = &self.forces;
+        sum_per_node(&self.incidence, &mut self.residual, |e, l| {
+            forces[e].residual[l]
+        });
+        self.energy = forces.iter().map(|f| f.energy).sum();
         Ok(())
     }
 
     fn check_inversion(&self, lattice: &Lattice) -> Result<()> {
         let bad = self
-            .elements
+            .forces
             .iter()
             .enumerate()
             .find(|(_, c)| !(c.min_jacobian.0 > 0.0));
@@ -168,23 +275,38 @@ impl Assembler {
         }
     }
 
-    fn scatter(&mut self) {
-        self.values.fill(0.0);
-        self.residual.fill(0.0);
-        self.energy = 0.0;
-        self.mean_tangent = Tangent::zeros();
-        let per_element = self.slots.chunks_exact(ELEMENT_ENTRIES);
-        for (e, (c, slots)) in self.elements.iter().zip(per_element).enumerate() {
-            for (&s, &k) in slots.iter().zip(c.stiffness.iter()) {
-                self.values[s] += k;
-            }
-            for (&dof, &r) in self.dofs[e].iter().zip(c.residual.iter()) {
-                self.residual[dof] += r;
-            }
-            self.energy += c.energy;
-            self.mean_tangent += c.tangent_sum;
+    /// Builds the sparse tangent matrix of the last linearisation (once per
+    /// linearisation; element matrices in parallel, each slot summed in a fixed order).
+    pub fn ensure_matrix(&mut self) {
+        if self.matrix_current {
+            return;
         }
-        self.mean_tangent /= (self.elements.len() * GAUSS_POINTS) as f64;
+        if self.stiffness.is_empty() {
+            self.stiffness = vec![0.0; self.nodes.len() * ELEMENT_ENTRIES];
+        }
+        let (grad, w) = (&self.grad, self.weight);
+        self.stiffness
+            .par_chunks_exact_mut(ELEMENT_ENTRIES)
+            .zip(self.point_tangents.par_iter())
+            .with_min_len(64)
+            .for_each(|(k, tangents)| {
+                k.fill(0.0);
+                for (a, dn) in tangents.iter().zip(grad) {
+                    add_stiffness(k, a, dn, w);
+                }
+            });
+        let (ptr, sources, stiffness) = (&self.slot_ptr, &self.slot_sources, &self.stiffness);
+        self.values
+            .par_iter_mut()
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(s, v)| {
+                *v = sources[ptr[s]..ptr[s + 1]]
+                    .iter()
+                    .map(|&k| stiffness[k])
+                    .sum();
+            });
+        self.matrix_current = true;
     }
 
     /// The residual `dE/du` of the last assembly.
@@ -200,15 +322,16 @@ impl Assembler {
     }
 
     /// The mean of the tangent `A = dP/dF` over all quadrature points of the last
-    /// assembly (the reference operator of the FFT preconditioner).
+    /// linearisation (the reference operator of the FFT preconditioner).
     #[inline]
     pub fn mean_tangent(&self) -> &Tangent {
         &self.mean_tangent
     }
 
-    /// The tangent `d^2E/du^2` of the last assembly (full symmetric storage).
-    #[inline]
-    pub fn tangent(&self) -> SparseColMatRef<'_, usize, f64> {
+    /// The tangent `d^2E/du^2` of the last linearisation (full symmetric storage),
+    /// built first if needed.
+    pub fn tangent(&mut self) -> SparseColMatRef<'_, usize, f64> {
+        self.ensure_matrix();
         SparseColMatRef::new(self.pattern.as_ref(), &self.values)
     }
 
@@ -218,52 +341,76 @@ impl Assembler {
         &self.pattern
     }
 
-    /// `y = K x` with the last tangent (rows in parallel, each a fixed-order sum).
-    pub fn apply_tangent(&self, x: &[f64], y: &mut [f64]) {
-        let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
-        let values = &self.values;
-        // K is symmetric, so column `r` of the CSC storage is row `r`.
-        y.par_iter_mut()
-            .with_min_len(256)
-            .enumerate()
-            .for_each(|(r, yr)| {
-                let range = col_ptr[r]..col_ptr[r + 1];
-                *yr = row_idx[range.clone()]
-                    .iter()
-                    .zip(&values[range])
-                    .map(|(&c, &k)| k * x[c])
-                    .sum();
+    /// `y = K x` with the tangent of the last linearisation, matrix-free:
+    /// `K x = sum_e sum_g w B_g^T A_g B_g x_e` with `B_g x_e = dF` (elements in parallel,
+    /// each node summed in a fixed order).
+    pub fn apply_tangent(&mut self, x: &[f64], y: &mut [f64]) {
+        let (grad, w) = (&self.grad, self.weight);
+        self.products
+            .par_iter_mut()
+            .zip(self.point_tangents.par_iter())
+            .zip(self.nodes.par_iter())
+            .with_min_len(64)
+            .for_each(|((out, tangents), nodes)| {
+                *out = element_product(x, nodes, tangents, grad, w);
             });
+        let products = &self.products;
+        sum_per_node(&self.incidence, y, |e, l| products[e][l]);
     }
 }
 
-/// Energy, residual, stiffness and smallest `J` of element `e` at displacement `u`.
-fn element_contribution<E: StrainEnergy>(
+/// `out[2 p + c] = sum_{(e, a) touching p} value(e, 2 a + c)` in the fixed order of
+/// `incidence` (nodes in parallel).
+fn sum_per_node(
+    incidence: &[[usize; 4]],
+    out: &mut [f64],
+    value: impl Fn(usize, usize) -> f64 + Sync,
+) {
+    out.par_chunks_exact_mut(2)
+        .zip(incidence.par_iter())
+        .with_min_len(256)
+        .for_each(|(pair, touching)| {
+            for (c, x) in pair.iter_mut().enumerate() {
+                *x = touching
+                    .iter()
+                    .map(|&k| value(k / 4, 2 * (k % 4) + c))
+                    .sum();
+            }
+        });
+}
+
+/// Energy, residual and smallest `J` of element `e` at displacement `u`; with
+/// `tangents`, also `A = dP/dF` at its quadrature points.
+fn element_forces<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
     e: usize,
-    out: &mut ElementContribution,
-) {
+    mut tangents: Option<&mut [Tangent; GAUSS_POINTS]>,
+) -> ElementForces {
     let lattice = problem.lattice();
     let w = lattice.weight();
     let ue = lattice.gather(u, &lattice.element_nodes(e));
     let points = problem.points(e);
     let body = problem.body_force(e);
-    *out = ElementContribution::default();
+    let mut out = ElementForces::default();
     for g in 0..GAUSS_POINTS {
         let f = lattice.deformation_gradient(&ue, g);
         let j = f.determinant();
         if !(j > out.min_jacobian.0) {
             out.min_jacobian = (j, g);
         }
-        let resp = problem.energy().evaluate(&f, &points[g]);
-        out.energy += w * resp.energy;
-        out.tangent_sum += resp.tangent;
-        let dn = lattice.shape_gradients(g);
-        for (a, dna) in dn.iter().enumerate() {
+        let (energy, stress) = match tangents.as_deref_mut() {
+            Some(a) => {
+                let resp = problem.energy().evaluate(&f, &points[g]);
+                a[g] = resp.tangent;
+                (resp.energy, resp.stress)
+            }
+            None => problem.energy().energy_and_stress(&f, &points[g]),
+        };
+        out.energy += w * energy;
+        for (a, dna) in lattice.shape_gradients(g).iter().enumerate() {
             for c in 0..2 {
-                out.residual[2 * a + c] +=
-                    w * (resp.stress[(c, 0)] * dna.x + resp.stress[(c, 1)] * dna.y);
+                out.residual[2 * a + c] += w * (stress[(c, 0)] * dna.x + stress[(c, 1)] * dna.y);
             }
         }
         if let Some(b) = body {
@@ -275,26 +422,64 @@ fn element_contribution<E: StrainEnergy>(
                 }
             }
         }
-        add_stiffness(&mut out.stiffness, &resp.tangent, dn, w);
     }
+    out
 }
 
-/// `K_{(a c), (b d)} += w sum_{j l} dN_a/dX_j A[(2c + j), (2d + l)] dN_b/dX_l`.
+/// `(K_e x_e)_{a c} = sum_g w dN_a/dX_j A_g[(2c + j), (2d + l)] dF_{d l}` with
+/// `dF = sum_b x_{b d} dN_b/dX_l`: the element's part of the matrix-free product.
 #[inline]
-fn add_stiffness(
-    k: &mut [f64; ELEMENT_ENTRIES],
-    a: &Tangent,
-    dn: &[crate::constitutive::Vec2; 4],
+fn element_product(
+    x: &[f64],
+    nodes: &[usize; 4],
+    tangents: &[Tangent; GAUSS_POINTS],
+    grad: &ShapeGradients,
     w: f64,
-) {
-    for c in 0..2 {
-        for d in 0..2 {
-            let block = a.fixed_view::<2, 2>(2 * c, 2 * d);
-            let t: [crate::constitutive::Vec2; 4] = std::array::from_fn(|b| w * block * dn[b]);
-            for (ia, dna) in dn.iter().enumerate() {
-                let row = (2 * ia + c) * ELEMENT_DOFS;
-                for (ib, tb) in t.iter().enumerate() {
-                    k[row + 2 * ib + d] += dna.dot(tb);
+) -> [f64; ELEMENT_DOFS] {
+    let xe: [[f64; 2]; 4] = nodes.map(|p| [x[2 * p], x[2 * p + 1]]);
+    let mut out = [0.0; ELEMENT_DOFS];
+    for (a, dn) in tangents.iter().zip(grad) {
+        // dF = sum_b x_b ⊗ grad N_b, flattened row-major
+        let mut df = [0.0; 4];
+        for (xb, dnb) in xe.iter().zip(dn) {
+            df[0] += xb[0] * dnb[0];
+            df[1] += xb[0] * dnb[1];
+            df[2] += xb[1] * dnb[0];
+            df[3] += xb[1] * dnb[1];
+        }
+        // dP = w A dF (nalgebra stores A column-major: a.data.0[col][row])
+        let cols = &a.data.0;
+        let mut dp = [0.0; 4];
+        for (col, &d) in cols.iter().zip(&df) {
+            for (p, &entry) in dp.iter_mut().zip(col) {
+                *p += entry * d;
+            }
+        }
+        for (o, dna) in out.chunks_exact_mut(2).zip(dn) {
+            o[0] += w * (dp[0] * dna[0] + dp[1] * dna[1]);
+            o[1] += w * (dp[2] * dna[0] + dp[3] * dna[1]);
+        }
+    }
+    out
+}
+
+/// `K_{(a c), (b d)} += w sum_{j l} dN_a/dX_j A[(2c + j), (2d + l)] dN_b/dX_l` into the
+/// row-major element matrix `k`.
+#[inline]
+fn add_stiffness(k: &mut [f64], a: &Tangent, dn: &[[f64; 2]; 4], w: f64) {
+    for (ia, dna) in dn.iter().enumerate() {
+        let dna = [w * dna[0], w * dna[1]];
+        for c in 0..2 {
+            // t[d][l] = w sum_j dN_a/dX_j A[(2c + j), (2d + l)]
+            let t: [[f64; 2]; 2] = std::array::from_fn(|d| {
+                std::array::from_fn(|l| {
+                    dna[0] * a[(2 * c, 2 * d + l)] + dna[1] * a[(2 * c + 1, 2 * d + l)]
+                })
+            });
+            let row = &mut k[(2 * ia + c) * ELEMENT_DOFS..(2 * ia + c + 1) * ELEMENT_DOFS];
+            for (ib, dnb) in dn.iter().enumerate() {
+                for d in 0..2 {
+                    row[2 * ib + d] += t[d][0] * dnb[0] + t[d][1] * dnb[1];
                 }
             }
         }

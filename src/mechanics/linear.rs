@@ -108,11 +108,12 @@ impl PinnedCholesky {
         })
     }
 
-    /// Factorises the current tangent of `assembler` with node 0 pinned.
+    /// Factorises the tangent of the last linearisation of `assembler` with node 0
+    /// pinned (building the sparse matrix first if needed).
     ///
     /// # Errors
     /// [`Error::LinearSolver`] if it is not positive definite.
-    pub fn factorise(&mut self, assembler: &Assembler) -> Result<()> {
+    pub fn factorise(&mut self, assembler: &mut Assembler) -> Result<()> {
         let k = assembler.tangent();
         self.pinned.copy_from_slice(k.val());
         let diag_scale = self
@@ -194,14 +195,15 @@ impl SpectralCg {
         }
     }
 
-    /// Solves `K x = b` with the tangent of `assembler` to relative residual `rtol`
-    /// (`x` holds `b` on entry, the solution on exit); returns the iterations.
+    /// Solves `K x = b` with the (matrix-free) tangent of the last linearisation of
+    /// `assembler` to relative residual `rtol` (`x` holds `b` on entry, the solution on
+    /// exit); returns the iterations.
     ///
     /// # Errors
     /// [`CgFailure`] if CG breaks down or stalls (`x` is then unspecified).
     pub fn solve(
         &mut self,
-        assembler: &Assembler,
+        assembler: &mut Assembler,
         x: &mut [f64],
         rtol: f64,
     ) -> std::result::Result<usize, CgFailure> {
@@ -292,7 +294,7 @@ impl LinearSolver {
     /// [`Error::LinearSolver`] if the (pinned) tangent is not positive definite.
     pub fn solve(
         &mut self,
-        assembler: &Assembler,
+        assembler: &mut Assembler,
         x: &mut [f64],
         rtol: f64,
     ) -> Result<LinearStats> {

@@ -25,6 +25,15 @@ use super::assembly::Assembler;
 use super::linear::{remove_mean, LinearSolver, LinearSolverKind};
 use super::problem::MechanicsProblem;
 
+/// What an assembly computes (see [`Assembler`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Evaluation {
+    /// Energy and residual.
+    Residual,
+    /// Also the point tangents of the matrix-free product.
+    Linearisation,
+}
+
 /// Options of the Newton iteration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -195,7 +204,7 @@ impl NewtonSolver {
         problem: &MechanicsProblem<E>,
         u: &mut [f64],
     ) -> Result<()> {
-        self.timed_assembly(problem, u)?;
+        self.timed_assembly(problem, u, Evaluation::Linearisation)?;
         let mut rho = self.strain_residual(self.assembler.residual());
         if !rho.is_finite() {
             return Err(Error::NonFiniteResidual { iteration: 0 });
@@ -212,11 +221,35 @@ impl NewtonSolver {
             }
             self.report.iterations += 1;
             self.newton_step(rho)?;
-            rho = self.line_search(problem, u)?;
+            let trial = self.trial_evaluation();
+            rho = self.line_search(problem, u, trial)?;
+            if rho > tol && trial == Evaluation::Residual {
+                // the quadratic model promised convergence but the step fell short
+                self.timed_assembly(problem, u, Evaluation::Linearisation)?;
+            }
             self.report.residual_norms.push(rho);
         }
         self.report.converged = true;
         Ok(())
+    }
+
+    /// What a line-search trial evaluates: the residual only when the quadratic model
+    /// `rho_next = C rho^2` (with `C` from the last two residuals) predicts convergence
+    /// with a margin of 100, since the tangent there is then never used; otherwise the
+    /// linearisation too.
+    fn trial_evaluation(&self) -> Evaluation {
+        let norms = &self.report.residual_norms;
+        match norms[..] {
+            [.., previous, current] if previous > 0.0 => {
+                let c = current / (previous * previous);
+                if 100.0 * c * current * current <= self.options.residual_tolerance {
+                    Evaluation::Residual
+                } else {
+                    Evaluation::Linearisation
+                }
+            }
+            _ => Evaluation::Linearisation,
+        }
     }
 
     /// `step = K^-1 (-R)` at the current state.
@@ -227,7 +260,9 @@ impl NewtonSolver {
         let tol = self.options.residual_tolerance;
         let eta = rho.max(0.1 * tol / rho).min(0.1);
         let t = Instant::now();
-        let stats = self.linear.solve(&self.assembler, &mut self.step, eta)?;
+        let stats = self
+            .linear
+            .solve(&mut self.assembler, &mut self.step, eta)?;
         let elapsed = t.elapsed();
         self.report.solve_time += elapsed;
         self.report.linear_iterations += stats.iterations;
@@ -244,6 +279,7 @@ impl NewtonSolver {
         &mut self,
         problem: &MechanicsProblem<E>,
         u: &mut [f64],
+        evaluation: Evaluation,
     ) -> Result<f64> {
         let norm2 = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>().sqrt();
         let current = norm2(self.assembler.residual());
@@ -254,7 +290,7 @@ impl NewtonSolver {
                 *t = ui + s * di;
             }
             let trial = std::mem::take(&mut self.trial);
-            let evaluated = self.timed_assembly(problem, &trial);
+            let evaluated = self.timed_assembly(problem, &trial, evaluation);
             self.trial = trial;
             match evaluated {
                 Ok(()) => {
@@ -286,9 +322,13 @@ impl NewtonSolver {
         &mut self,
         problem: &MechanicsProblem<E>,
         u: &[f64],
+        evaluation: Evaluation,
     ) -> Result<()> {
         let t = Instant::now();
-        let result = self.assembler.assemble(problem, u);
+        let result = match evaluation {
+            Evaluation::Residual => self.assembler.assemble_residual(problem, u),
+            Evaluation::Linearisation => self.assembler.assemble_linearisation(problem, u),
+        };
         self.report.assembly_time += t.elapsed();
         result
     }
