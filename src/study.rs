@@ -5,13 +5,13 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{AnalysisConfig, CmaxTrace};
 use crate::conduction::Conductivity;
-use crate::constitutive::Vec2;
+use crate::constitutive::{PaperMaterial, Vec2};
 use crate::coupled::{
     CoupledSetup, CoupledState, CoupledStepper, Observer, SacForm, Sample, Stepping,
     StretchActivatedCurrent,
@@ -22,7 +22,7 @@ use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
-use crate::ionic::IonicModel;
+use crate::ionic::{AlievPanfilov, IonicModel};
 use crate::kinematics::LinearActivation;
 use crate::mechanics::MechanicsConfig;
 
@@ -242,7 +242,7 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
 }
 
 /// What `run` reports (`summary.json`).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunSummary {
     /// `beta`.
     pub beta: f64,
@@ -260,13 +260,36 @@ pub struct RunSummary {
     /// Mechanics intervals run.
     pub intervals: u64,
     /// Wall time per part (seconds).
+    #[serde(deserialize_with = "timings_from_seconds")]
     pub timings: crate::coupled::Timings,
     /// Total wall time (seconds).
     pub seconds: f64,
 }
 
-/// Records the run statistics and the probes, keeps the frames at local maxima of
-/// `Cmax` for the pictures, and writes restart checkpoints.
+/// Reads [`crate::coupled::Timings`] back from the seconds it is serialised as.
+fn timings_from_seconds<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> std::result::Result<crate::coupled::Timings, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Seconds {
+        electrics: f64,
+        mechanics: f64,
+        transfer: f64,
+        analysis: f64,
+    }
+    let s = Seconds::deserialize(deserializer)?;
+    let duration = |x: f64| Duration::try_from_secs_f64(x).map_err(serde::de::Error::custom);
+    Ok(crate::coupled::Timings {
+        electrics: duration(s.electrics)?,
+        mechanics: duration(s.mechanics)?,
+        transfer: duration(s.transfer)?,
+        analysis: duration(s.analysis)?,
+    })
+}
+
+/// Records the run statistics and the probes, and keeps the frames at local maxima of
+/// `Cmax` for the pictures (if `peak_frames`).
 struct Recorder {
     trace: CmaxTrace,
     probes: Vec<usize>,
@@ -275,6 +298,7 @@ struct Recorder {
     mean_j_sum: f64,
     newton_sum: f64,
     count: u64,
+    peak_frames: bool,
     candidates: Vec<(f64, f64, Vec<f64>)>,
     /// Time, `Cmax` and map of the previous sample (the buffer is reused).
     previous: Option<(f64, f64)>,
@@ -297,20 +321,28 @@ impl Observer for Recorder {
         self.mean_j_sum += sample.report.mean_abs_j_minus_1;
         self.newton_sum += sample.report.newton.iterations as f64;
         self.count += 1;
+        if self.peak_frames {
+            self.keep_peak_frame(tissue.t(), peak.cmax, tissue.v());
+        }
+        Ok(())
+    }
+}
+
+impl Recorder {
+    fn keep_peak_frame(&mut self, t: f64, cmax: f64, v: &[f64]) {
         // keep the frame of every local maximum of Cmax (a peak is confirmed one sample
         // late); only confirmed maxima are copied out of the reused buffer
         if let Some((t_prev, c_prev)) = self.previous {
             let was_rising = self.rising;
-            self.rising = peak.cmax > c_prev;
+            self.rising = cmax > c_prev;
             if was_rising && !self.rising {
                 self.candidates
                     .push((t_prev, c_prev, self.previous_map.clone()));
             }
         }
-        self.previous = Some((tissue.t(), peak.cmax));
+        self.previous = Some((t, cmax));
         self.previous_map.clear();
-        self.previous_map.extend_from_slice(tissue.v());
-        Ok(())
+        self.previous_map.extend_from_slice(v);
     }
 }
 
@@ -328,6 +360,58 @@ pub fn run_case(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunSummary> {
     create_dir(out)?;
+    let start = Instant::now();
+    let checkpoint = out.join("checkpoint.chk");
+    let options = SimulateOptions {
+        checkpoint: Some(&checkpoint),
+        peak_frames: true,
+    };
+    let simulation = simulate(config, init, options, progress)?;
+    simulation.write_cmax(out)?;
+    simulation.write_probes(config, out)?;
+    simulation.write_pictures(config, out)?;
+    let mut summary = simulation.into_summary();
+    summary.seconds = start.elapsed().as_secs_f64();
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// What [`simulate`] keeps or writes besides the summary and the `Cmax` trace.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SimulateOptions<'a> {
+    /// Where the periodic restart checkpoint goes (every `[output] checkpoint_every`
+    /// intervals); `None`: no checkpoints.
+    pub checkpoint: Option<&'a Path>,
+    /// Keep the potential maps at the local maxima of `Cmax`, which
+    /// [`Simulation::write_pictures`] draws (`v_peak_*.png`).
+    pub peak_frames: bool,
+}
+
+/// The paper's coupled stepper as a [`Config`] builds it.
+type PaperStepper = CoupledStepper<AlievPanfilov, PaperMaterial, LinearActivation>;
+
+/// A finished coupled case: the stepper, the final state, the recorded series and the
+/// summary, before anything is written (see [`simulate`]).
+pub struct Simulation {
+    stepper: PaperStepper,
+    state: CoupledState,
+    recorder: Recorder,
+    summary: RunSummary,
+}
+
+/// Runs one coupled case from `init` (its time is reset to 0) to `[coupling] t_end`,
+/// recording `Cmax(t)`, the probes and the area change; `progress(done, total)` is
+/// called after every mechanics interval. Nothing is written except the checkpoints of
+/// `options`.
+///
+/// # Errors
+/// As [`run_case`].
+pub fn simulate(
+    config: &Config,
+    init: TissueState,
+    options: SimulateOptions<'_>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Simulation> {
     let start = Instant::now();
     let cfg = &config.coupling;
     let grid = config.electrics.grid;
@@ -367,6 +451,7 @@ pub fn run_case(
         mean_j_sum: 0.0,
         newton_sum: 0.0,
         count: 0,
+        peak_frames: options.peak_frames,
         candidates: Vec::new(),
         previous: None,
         previous_map: Vec::with_capacity(grid.len()),
@@ -375,7 +460,7 @@ pub fn run_case(
     recorder.trace.reserve(intervals as usize + 1);
     recorder.trace.record(0.0, state.tissue.v())?;
     let mut checkpoints = CheckpointObserver {
-        path: out.join("checkpoint.chk"),
+        path: options.checkpoint.map(Path::to_path_buf),
         every: config.output.checkpoint_every,
         model: config.electrics.model.name().to_string(),
         config: config.to_toml(),
@@ -389,18 +474,10 @@ pub fn run_case(
         intervals,
         &mut [&mut recorder, &mut checkpoints, &mut reporter],
     )?;
-    let analysis = recorder.trace.summary()?;
-    recorder.trace.write_csv(out.join("cmax.csv"))?;
-    write_probes(
-        &out.join("probes.csv"),
-        &config.output.probes,
-        &recorder.probe_rows,
-    )?;
-    write_pictures(config, &stepper, &state, &recorder, &analysis, out)?;
     let summary = RunSummary {
         beta: cfg.beta,
         gs: cfg.gs,
-        analysis,
+        analysis: recorder.trace.summary()?,
         max_abs_j_minus_1: recorder.max_j,
         mean_abs_j_minus_1: recorder.mean_j_sum / recorder.count.max(1) as f64,
         newton_iterations_mean: recorder.newton_sum / recorder.count.max(1) as f64,
@@ -408,8 +485,66 @@ pub fn run_case(
         timings: *stepper.timings(),
         seconds: start.elapsed().as_secs_f64(),
     };
-    write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    Ok(Simulation {
+        stepper,
+        state,
+        recorder,
+        summary,
+    })
+}
+
+impl Simulation {
+    /// The summary (`seconds`: the wall time of the simulation).
+    pub fn summary(&self) -> &RunSummary {
+        &self.summary
+    }
+
+    /// The recorded `Cmax(t)` series.
+    pub fn trace(&self) -> &CmaxTrace {
+        &self.recorder.trace
+    }
+
+    /// The summary, consuming the simulation.
+    pub fn into_summary(self) -> RunSummary {
+        self.summary
+    }
+
+    /// Writes `out/cmax.csv` (see [`CmaxTrace::write_csv`]).
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write_cmax(&self, out: &Path) -> Result<()> {
+        self.recorder.trace.write_csv(out.join("cmax.csv"))
+    }
+
+    /// Writes `out/probes.csv`: `t` and `v`, `w` at each probe of `config`, per interval.
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write_probes(&self, config: &Config, out: &Path) -> Result<()> {
+        write_probes(
+            &out.join("probes.csv"),
+            &config.output.probes,
+            &self.recorder.probe_rows,
+        )
+    }
+
+    /// Writes the pictures into `out`: `cmax.png`, `v_peak_*.png` (only if the peak
+    /// frames were kept), `v_end.png`, `w_end.png`, `deformed_grid.png`,
+    /// `fields_end.vts`.
+    ///
+    /// # Errors
+    /// Drawing or I/O errors.
+    pub fn write_pictures(&self, config: &Config, out: &Path) -> Result<()> {
+        write_pictures(
+            config,
+            &self.stepper,
+            &self.state,
+            &self.recorder,
+            &self.summary.analysis,
+            out,
+        )
+    }
 }
 
 struct ProgressObserver<'a> {
@@ -425,7 +560,7 @@ impl Observer for ProgressObserver<'_> {
 }
 
 struct CheckpointObserver {
-    path: PathBuf,
+    path: Option<PathBuf>,
     every: u64,
     model: String,
     config: String,
@@ -434,6 +569,9 @@ struct CheckpointObserver {
 impl Observer for CheckpointObserver {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         let state = sample.state;
+        let Some(path) = &self.path else {
+            return Ok(());
+        };
         if self.every == 0 || !state.intervals.is_multiple_of(self.every) {
             return Ok(());
         }
@@ -444,7 +582,7 @@ impl Observer for CheckpointObserver {
             state.intervals,
         )
         .with_config(self.config.clone());
-        write_checkpoint(&self.path, meta, &state.tissue, Some(&state.displacement))
+        write_checkpoint(path, meta, &state.tissue, Some(&state.displacement))
     }
 }
 
