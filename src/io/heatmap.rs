@@ -224,18 +224,23 @@ const LEGEND_WIDTH: u32 = 210;
 /// `j * nx + i`) on `lattice` to the PNG file `path`, with a legend on the right and
 /// the boundaries of the outlined categories.
 ///
+/// `classes` holds `usize` or `Option<usize>`: a sample without a class (`None`, e.g.
+/// a sweep point not computed yet) is drawn in light grey ([`NO_DATA`], with a "no
+/// data" legend entry) and left out of the boundaries.
+///
 /// # Errors
 /// [`Error::ShapeMismatch`] if `classes` does not match the lattice;
 /// [`Error::InvalidParameter`] if there are no categories or a class index is out of
 /// range; [`Error::Format`] or [`Error::Io`] naming `path` if drawing or writing fails.
-pub fn category_map(
+pub fn category_map<C: Copy + Into<Option<usize>>>(
     path: impl AsRef<Path>,
     lattice: &Lattice,
-    classes: &[usize],
+    classes: &[C],
     categories: &[Category],
     style: &CategoryMapStyle,
 ) -> Result<()> {
-    check_classes(lattice, classes, categories)?;
+    let classes: Vec<Option<usize>> = classes.iter().map(|&c| c.into()).collect();
+    check_classes(lattice, &classes, categories)?;
     let outlines: Vec<(Rgb, Vec<Segment>)> = categories
         .iter()
         .enumerate()
@@ -243,7 +248,7 @@ pub fn category_map(
         .map(|(k, c)| {
             let indicator: Vec<f64> = classes
                 .iter()
-                .map(|&x| f64::from(u8::from(x == k)))
+                .map(|&x| x.map_or(f64::NAN, |x| f64::from(u8::from(x == k))))
                 .collect();
             Ok((
                 c.outline_color(),
@@ -251,20 +256,27 @@ pub fn category_map(
             ))
         })
         .collect::<Result<_>>()?;
+    let no_data = classes.contains(&None);
     let layout = MapLayout::new(lattice, style.size, &style.labels, LEGEND_WIDTH);
     render(path.as_ref(), layout.canvas, |root| {
         let (plot_panel, legend_panel) = layout.panels(root, &style.labels)?;
         let mut chart = map_chart(root, &plot_panel, lattice, &style.labels)?;
-        draw_cells(&mut chart, lattice, |k| categories[classes[k]].color)?;
+        draw_cells(&mut chart, lattice, |k| {
+            classes[k].map_or(NO_DATA, |c| categories[c].color)
+        })?;
         for (rgb, segments) in &outlines {
             draw_segments(&mut chart, segments, color(*rgb).stroke_width(4))?;
         }
         draw_frame(&mut chart, lattice)?;
-        draw_legend(&legend_panel, categories)
+        draw_legend(&legend_panel, categories, no_data)
     })
 }
 
-fn check_classes(lattice: &Lattice, classes: &[usize], categories: &[Category]) -> Result<()> {
+fn check_classes(
+    lattice: &Lattice,
+    classes: &[Option<usize>],
+    categories: &[Category],
+) -> Result<()> {
     if classes.len() != lattice.len() {
         return Err(Error::ShapeMismatch {
             what: "category map classes",
@@ -277,10 +289,10 @@ fn check_classes(lattice: &Lattice, classes: &[usize], categories: &[Category]) 
             found: format!("{} values", classes.len()),
         });
     }
-    if let Some(&bad) = classes.iter().find(|&&c| c >= categories.len()) {
+    if let Some(bad) = classes.iter().flatten().find(|&&c| c >= categories.len()) {
         return Err(Error::InvalidParameter {
             name: "category index",
-            value: bad as f64,
+            value: *bad as f64,
             reason: "must be below the number of categories",
         });
     }
@@ -417,21 +429,26 @@ fn label_contour(
     root.draw_text(label, &style, (px, py))
 }
 
-/// Colour swatches with names, then the outline samples, top to bottom.
-fn draw_legend(panel: &Area, categories: &[Category]) -> Drawn {
+/// Colour swatches with names (and "no data" if `no_data`), then the outline samples,
+/// top to bottom.
+fn draw_legend(panel: &Area, categories: &[Category], no_data: bool) -> Drawn {
     let style = text(TICK_FONT + 1.0).pos(Pos::new(HPos::Left, VPos::Center));
     let x = 16;
     let mut y = MARGIN as i32 + 14;
-    for c in categories {
+    let swatches = categories
+        .iter()
+        .map(|c| (c.name.as_str(), c.color))
+        .chain(no_data.then_some(("no data", NO_DATA)));
+    for (name, rgb) in swatches {
         panel.draw(&Rectangle::new(
             [(x, y - 9), (x + 18, y + 9)],
-            color(c.color).filled(),
+            color(rgb).filled(),
         ))?;
         panel.draw(&Rectangle::new(
             [(x, y - 9), (x + 18, y + 9)],
             BLACK.stroke_width(1),
         ))?;
-        panel.draw_text(&c.name, &style, (x + 28, y))?;
+        panel.draw_text(name, &style, (x + 28, y))?;
         y += 30;
     }
     for c in categories.iter().filter(|c| c.outline) {
@@ -537,5 +554,34 @@ mod tests {
             Err(Error::InvalidParameter { .. })
         ));
         assert!(category_map(&p, &l, &classes[1..], &cats, &CategoryMapStyle::default()).is_err());
+    }
+
+    #[test]
+    fn category_map_draws_samples_without_class_as_no_data() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.png");
+        let a = Axis::try_new(0.0, 1.0, 4).unwrap();
+        let l = Lattice::new(a, a);
+        let mut classes: Vec<Option<usize>> = (0..16).map(|k| Some(k % 2)).collect();
+        classes[2 * 4 + 1] = None; // (i, j) = (1, 2)
+        let style = CategoryMapStyle {
+            labels: Labels::titled("gaps"),
+            ..CategoryMapStyle::default()
+        };
+        let cats = stability_categories();
+        category_map(&p, &l, &classes, &cats, &style).unwrap();
+        let (w, _, rgb) = decode_png(&p);
+        let pixel = |x: u32, y: u32| {
+            let k = 3 * (y * w + x) as usize;
+            [rgb[k], rgb[k + 1], rgb[k + 2]]
+        };
+        let top = super::super::figure::TITLE_HEIGHT + MARGIN;
+        let cell = 150;
+        // row j = 2 is the second from the top; sample the cell away from its outlines
+        let (x, y) = (Y_LABEL_AREA + cell + cell / 2, top + cell + cell / 2);
+        assert_eq!(pixel(x, y), NO_DATA);
+        assert_eq!(pixel(x + cell, y), cats[0].color, "(2, 2) is class 0");
+        classes[0] = Some(3);
+        assert!(category_map(&p, &l, &classes, &cats, &style).is_err());
     }
 }
