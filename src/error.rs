@@ -127,6 +127,17 @@ pub enum Error {
     /// The sparse linear solver failed (singular or malformed matrix).
     #[error("linear solver: {0}")]
     LinearSolver(String),
+    /// A textual specification on the command line (a parameter range
+    /// `start:stop:step`, a shard `K/N`) is malformed or out of bounds.
+    #[error("invalid {what} `{text}`: {reason}")]
+    InvalidSpec {
+        /// What was being parsed (`range`, `shard`).
+        what: &'static str,
+        /// The text given.
+        text: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A configuration file or value is invalid.
     #[error("configuration: {0}")]
     Config(String),

@@ -19,6 +19,7 @@
 //! | [`mechanics`] | the periodic quasi-static solver |
 //! | [`io`] | NPY, checkpoints, pictures |
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
+//! | [`sweep`] | the `(beta, Gs)` stability map: resumable, parallel, sharded |
 //!
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
 #![warn(missing_docs)]
@@ -39,6 +40,7 @@ pub mod ionic;
 pub mod kinematics;
 pub mod mechanics;
 pub mod study;
+pub mod sweep;
 pub mod transfer;
 
 pub use error::{Error, Result};

@@ -1,0 +1,212 @@
+//! What a sweep directory's finished points add up to: `sweep.csv`, the maps of Fig. 7
+//! and a compact classification table.
+
+use std::path::Path;
+
+use super::{Point, SweepPlan};
+use crate::analysis::Classification;
+use crate::error::Result;
+use crate::io::{self, stability_categories, CategoryMapStyle, Contours, HeatMapStyle, Labels};
+use crate::study::RunSummary;
+
+/// Header of `sweep.csv`.
+pub const CSV_HEADER: &str =
+    "beta,gs,classification,trend,mean_period,cycles,period_std,vanish_time,max_abs_j_minus_1";
+
+/// Name of the classification map.
+pub const CLASSIFICATION_PNG: &str = "classification.png";
+
+/// The finished points of a plan, in plan order (sorted by `beta`, then `Gs`).
+pub type Results<'a> = [(Point, &'a RunSummary)];
+
+/// One of the four indicators of Fig. 7, mapped over the plane.
+struct IndicatorMap {
+    file: &'static str,
+    title: &'static str,
+    unit: &'static str,
+    value: fn(&RunSummary) -> Option<f64>,
+    signed: bool,
+}
+
+/// The indicator maps: `indicator_<name>.png`.
+const INDICATOR_MAPS: [IndicatorMap; 4] = [
+    IndicatorMap {
+        file: "indicator_trend.png",
+        title: "trend of the Cmax peaks",
+        unit: "slope (1 / time unit)",
+        value: |s| s.analysis.indicators.trend,
+        signed: true,
+    },
+    IndicatorMap {
+        file: "indicator_mean_period.png",
+        title: "mean period of Cmax",
+        unit: "time units",
+        value: |s| s.analysis.indicators.mean_period,
+        signed: false,
+    },
+    IndicatorMap {
+        file: "indicator_cycles.png",
+        title: "number of cycles (Cmax peaks)",
+        unit: "cycles",
+        value: |s| Some(s.analysis.indicators.cycles as f64),
+        signed: false,
+    },
+    IndicatorMap {
+        file: "indicator_period_std.png",
+        title: "period spread (last 50% of peaks)",
+        unit: "standard deviation (time units)",
+        value: |s| s.analysis.indicators.period_std,
+        signed: false,
+    },
+];
+
+/// Contour levels drawn on an indicator map (about this many).
+const CONTOUR_LEVELS: usize = 5;
+
+/// `sweep.csv`: [`CSV_HEADER`] and one row per finished point; an absent value
+/// (`None`) is an empty field; numbers in Rust's shortest round-trip form.
+pub fn csv(results: &Results) -> String {
+    let mut out = format!("{CSV_HEADER}\n");
+    for (point, s) in results {
+        let ind = &s.analysis.indicators;
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            point.beta,
+            point.gs,
+            ind.classification.label(),
+            field(ind.trend),
+            field(ind.mean_period),
+            ind.cycles,
+            field(ind.period_std),
+            field(ind.vanish_time),
+            s.max_abs_j_minus_1
+        ));
+    }
+    out
+}
+
+fn field(x: Option<f64>) -> String {
+    x.map_or_else(String::new, |x| x.to_string())
+}
+
+/// Writes `dir/sweep.csv` atomically.
+///
+/// # Errors
+/// I/O errors.
+pub fn write_csv(dir: &Path, results: &Results) -> Result<()> {
+    io::write_atomic(dir.join("sweep.csv"), csv(results).as_bytes())
+}
+
+/// Writes the four indicator maps (with contour lines) and the classification map
+/// into `dir`; points not in `results` are blank.
+///
+/// # Errors
+/// Drawing or I/O errors.
+pub fn write_figures(dir: &Path, plan: &SweepPlan, results: &Results) -> Result<()> {
+    for map in &INDICATOR_MAPS {
+        write_indicator(dir, plan, results, map)?;
+    }
+    write_classification(dir, plan, results)
+}
+
+fn write_indicator(
+    dir: &Path,
+    plan: &SweepPlan,
+    results: &Results,
+    map: &IndicatorMap,
+) -> Result<()> {
+    let mut values = vec![f64::NAN; plan.len()];
+    for (point, summary) in results {
+        values[plan.lattice_index(point)] = (map.value)(summary).unwrap_or(f64::NAN);
+    }
+    let style = HeatMapStyle {
+        labels: Labels::new(map.title, "beta", "Gs"),
+        value_label: Some(map.unit.into()),
+        contours: Contours::Count(CONTOUR_LEVELS),
+        ..HeatMapStyle::default()
+    };
+    let style = if map.signed { style.diverging() } else { style };
+    io::heat_map(dir.join(map.file), &plan.lattice(), &values, &style)
+}
+
+/// Class index of a classification in [`stability_categories`].
+fn class_index(c: Classification) -> usize {
+    match c {
+        Classification::Stable => 0,
+        Classification::Unstable { .. } => 1,
+        Classification::Vanishing => 2,
+    }
+}
+
+fn write_classification(dir: &Path, plan: &SweepPlan, results: &Results) -> Result<()> {
+    let mut classes = vec![None; plan.len()];
+    for (point, summary) in results {
+        classes[plan.lattice_index(point)] =
+            Some(class_index(summary.analysis.indicators.classification));
+    }
+    io::category_map(
+        dir.join(CLASSIFICATION_PNG),
+        &plan.lattice(),
+        &classes,
+        &stability_categories(),
+        &CategoryMapStyle {
+            labels: Labels::new("classification of the spirals", "beta", "Gs"),
+            ..CategoryMapStyle::default()
+        },
+    )
+}
+
+/// Letter of a classification in [`classification_table`].
+fn letter(c: Classification) -> char {
+    use crate::analysis::UnstableKind;
+    match c {
+        Classification::Stable => 'S',
+        Classification::Unstable {
+            subcase: UnstableKind::NewPeriodicWave,
+        } => 'N',
+        Classification::Unstable {
+            subcase: UnstableKind::Aperiodic,
+        } => 'A',
+        Classification::Vanishing => 'V',
+    }
+}
+
+/// The classification of every point as text, laid out like the map: one row per `Gs`
+/// (largest on top), one column per `beta`; `S` stable, `N` unstable with a new
+/// periodic wave, `A` unstable aperiodic, `V` vanishing, `.` not computed.
+pub fn classification_table(plan: &SweepPlan, results: &Results) -> String {
+    let (nb, ng) = (plan.beta.len(), plan.gs.len());
+    let mut cells = vec!['.'; nb * ng];
+    for (point, summary) in results {
+        cells[plan.lattice_index(point)] = letter(summary.analysis.indicators.classification);
+    }
+    let betas: Vec<String> = plan.beta.values().iter().map(|b| b.to_string()).collect();
+    let width = betas.iter().map(String::len).max().unwrap_or(1);
+    let gs_width = plan
+        .gs
+        .values()
+        .iter()
+        .map(|g| g.to_string().len())
+        .max()
+        .unwrap_or(1)
+        .max(6);
+    let mut out = String::new();
+    for j in (0..ng).rev() {
+        out.push_str(&format!("{:>gs_width$} |", plan.gs.value(j)));
+        for i in 0..nb {
+            out.push_str(&format!(" {:>width$}", cells[j * nb + i]));
+        }
+        out.push('\n');
+    }
+    out.push_str(&format!(
+        "{:>gs_width$} +{}\n",
+        "",
+        "-".repeat((width + 1) * nb)
+    ));
+    out.push_str(&format!("{:>gs_width$}  ", "Gs/beta"));
+    for b in &betas {
+        out.push_str(&format!(" {b:>width$}"));
+    }
+    out.push_str("\n(S stable, N new periodic wave, A aperiodic, V vanishing, . not computed)\n");
+    out
+}
