@@ -26,6 +26,9 @@ enum Command {
     Init(cli::init::Args),
     /// One coupled electromechanical run with its correlation analysis.
     Run(cli::run::Args),
+    /// The (beta, Gs) stability map (Fig. 7): resumable, parallel, shardable; `sweep merge`
+    /// joins shards.
+    Sweep(cli::sweep::Args),
     /// Print the complete default configuration.
     Config(cli::config::Args),
 }
@@ -39,6 +42,7 @@ fn main() -> std::process::ExitCode {
         Command::Analyze(args) => cli::analyze::run(args),
         Command::Init(args) => cli::init::run(args),
         Command::Run(args) => cli::run::run(args),
+        Command::Sweep(args) => cli::sweep::run(args),
         Command::Config(args) => cli::config::run(args),
     };
     match result {

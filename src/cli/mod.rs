@@ -7,6 +7,7 @@ pub mod init;
 pub mod mech;
 pub mod rigid;
 pub mod run;
+pub mod sweep;
 
 use std::io::IsTerminal;
 use std::path::Path;

@@ -182,14 +182,13 @@ pub fn classification_table(plan: &SweepPlan, results: &Results) -> String {
     }
     let betas: Vec<String> = plan.beta.values().iter().map(|b| b.to_string()).collect();
     let width = betas.iter().map(String::len).max().unwrap_or(1);
+    const CORNER: &str = "Gs/beta";
     let gs_width = plan
         .gs
         .values()
         .iter()
         .map(|g| g.to_string().len())
-        .max()
-        .unwrap_or(1)
-        .max(6);
+        .fold(CORNER.len(), usize::max);
     let mut out = String::new();
     for j in (0..ng).rev() {
         out.push_str(&format!("{:>gs_width$} |", plan.gs.value(j)));
@@ -203,7 +202,7 @@ pub fn classification_table(plan: &SweepPlan, results: &Results) -> String {
         "",
         "-".repeat((width + 1) * nb)
     ));
-    out.push_str(&format!("{:>gs_width$}  ", "Gs/beta"));
+    out.push_str(&format!("{CORNER:>gs_width$}  "));
     for b in &betas {
         out.push_str(&format!(" {b:>width$}"));
     }

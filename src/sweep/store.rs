@@ -53,6 +53,19 @@ pub enum PointState {
     Finished(Box<PointRecord>),
 }
 
+impl PointState {
+    /// A short description (`finished`, `missing`, `computed with another
+    /// configuration`, `corrupt record (...)`).
+    pub fn describe(&self) -> String {
+        match self {
+            PointState::Missing => "missing".into(),
+            PointState::Corrupt(why) => format!("corrupt record ({why})"),
+            PointState::Stale => "computed with another configuration".into(),
+            PointState::Finished(_) => "finished".into(),
+        }
+    }
+}
+
 /// Path of the record of `point` in the sweep directory `dir`.
 pub fn point_path(dir: &Path, point: &Point) -> PathBuf {
     dir.join(POINTS_DIR).join(format!("{}.json", point.name()))
