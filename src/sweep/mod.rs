@@ -386,25 +386,25 @@ impl Sweep {
         let outcomes = Mutex::new(Vec::new());
         std::thread::scope(|scope| {
             for pool in &pools {
-                scope.spawn(|| loop {
-                    let Some(point) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
-                    };
-                    let outcome = pool.install(|| self.compute_point(point, init, options, events));
-                    match &outcome {
-                        Ok(summary) => events(SweepEvent::Finished {
-                            point: *point,
-                            summary,
-                        }),
-                        Err(error) => events(SweepEvent::Failed {
-                            point: *point,
-                            error,
-                        }),
+                scope.spawn(|| {
+                    while let Some(point) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
+                        let outcome =
+                            pool.install(|| self.compute_point(point, init, options, events));
+                        match &outcome {
+                            Ok(summary) => events(SweepEvent::Finished {
+                                point: *point,
+                                summary,
+                            }),
+                            Err(error) => events(SweepEvent::Failed {
+                                point: *point,
+                                error,
+                            }),
+                        }
+                        outcomes
+                            .lock()
+                            .expect("no worker panics while holding the lock")
+                            .push((*point, outcome));
                     }
-                    outcomes
-                        .lock()
-                        .expect("no worker panics while holding the lock")
-                        .push((*point, outcome));
                 });
             }
         });
