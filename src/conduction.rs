@@ -17,6 +17,7 @@
 //! [`DeformedConduction`] fills a [`TensorDiffusion`] from the nodal deformation
 //! prolonged by [`crate::transfer::Transfer`], in place and without allocating.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::constitutive::{Mat2, Vec2};
@@ -294,24 +295,34 @@ impl DeformedConduction {
         }
     }
 
-    /// Writes the nodal `K` into the scratch arrays.
+    /// Writes the nodal `K` into the scratch arrays (rows in parallel).
     fn nodal_tensors(&mut self, deformation: &Deformation) -> Result<()> {
         self.check_same_grid("deformation", deformation.grid())?;
-        for idx in 0..self.grid.len() {
-            let f = deformation.at(idx);
-            let jac = f.determinant();
-            if !(jac > 0.0 && jac.is_finite()) {
-                return Err(Error::InvalidParameter {
-                    name: "J = det F (prolonged deformation)",
-                    value: jac,
-                    reason: "must be finite and > 0 at every electrical node",
-                });
-            }
-            let k = self.conductivity.pulled_back(&f, &self.fibres.at(idx));
-            self.kxx[idx] = k.xx;
-            self.kyy[idx] = k.yy;
-            self.kxy[idx] = k.xy;
+        let bad = deformation
+            .jacobian()
+            .iter()
+            .position(|&jac| !(jac > 0.0 && jac.is_finite()));
+        if let Some(idx) = bad {
+            return Err(Error::InvalidParameter {
+                name: "J = det F (prolonged deformation)",
+                value: deformation.jacobian()[idx],
+                reason: "must be finite and > 0 at every electrical node",
+            });
         }
+        let nx = self.grid.nx();
+        let (conductivity, fibres) = (&self.conductivity, &self.fibres);
+        self.kxx
+            .par_chunks_mut(nx)
+            .zip(self.kyy.par_chunks_mut(nx))
+            .zip(self.kxy.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(j, ((kxx, kyy), kxy))| {
+                for i in 0..nx {
+                    let idx = j * nx + i;
+                    let k = conductivity.pulled_back(&deformation.at(idx), &fibres.at(idx));
+                    (kxx[i], kyy[i], kxy[i]) = (k.xx, k.yy, k.xy);
+                }
+            });
         Ok(())
     }
 }

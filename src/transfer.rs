@@ -22,6 +22,8 @@
 //! components of `F` is prolonged, and `J = det F` and `Ic = |F n|^2` are evaluated at
 //! every fine node ([`Deformation`]). The result is second order in `H`.
 
+use rayon::prelude::*;
+
 use crate::conduction::FibreField;
 use crate::constitutive::Mat2;
 use crate::error::{Error, Result};
@@ -145,35 +147,32 @@ impl Taps {
     }
 }
 
-/// A separable grid-to-grid map with its scratch (rows first, then columns).
+/// A separable grid-to-grid map (rows first, then columns).
 #[derive(Clone, Debug)]
 struct Separable {
     input: Grid,
     output: Grid,
     along_x: Taps,
     along_y: Taps,
-    /// `input.ny()` rows of `output.nx()` values.
-    scratch: Vec<f64>,
 }
 
 impl Separable {
-    fn new(input: Grid, output: Grid, along_x: Taps, along_y: Taps) -> Self {
-        Self {
-            input,
-            output,
-            along_x,
-            along_y,
-            scratch: vec![0.0; input.ny() * output.nx()],
-        }
+    /// A scratch buffer for [`Separable::apply`]: `input.ny()` rows of `output.nx()`.
+    fn scratch(&self) -> Vec<f64> {
+        vec![0.0; self.input.ny() * self.output.nx()]
     }
 
-    fn apply(&mut self, what: &'static str, input: &[f64], out: &mut [f64]) -> Result<()> {
+    fn apply(
+        &self,
+        what: &'static str,
+        input: &[f64],
+        out: &mut [f64],
+        scratch: &mut [f64],
+    ) -> Result<()> {
         self.input.check_len(what, input)?;
         self.output.check_len(what, out)?;
-        self.along_x
-            .along_rows(input, self.input.nx(), &mut self.scratch);
-        self.along_y
-            .along_columns(&self.scratch, self.output.nx(), out);
+        self.along_x.along_rows(input, self.input.nx(), scratch);
+        self.along_y.along_columns(scratch, self.output.nx(), out);
         Ok(())
     }
 }
@@ -242,13 +241,22 @@ impl Deformation {
         (max, sum / self.jacobian.len() as f64)
     }
 
-    /// Recomputes `J` and `Ic` from `F`.
+    /// Recomputes `J` and `Ic` from `F` (rows in parallel).
     fn update_invariants(&mut self, fibres: &FibreField) {
-        for idx in 0..self.grid.len() {
-            let f = self.at(idx);
-            self.jacobian[idx] = f.determinant();
-            self.fibre_invariant[idx] = (f * fibres.at(idx)).norm_squared();
-        }
+        let nx = self.grid.nx();
+        let f = &self.f;
+        self.jacobian
+            .par_chunks_mut(nx)
+            .zip(self.fibre_invariant.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(j, (jac, ic))| {
+                for (i, (jac, ic)) in jac.iter_mut().zip(ic).enumerate() {
+                    let idx = j * nx + i;
+                    let f = Mat2::new(f[0][idx], f[1][idx], f[2][idx], f[3][idx]);
+                    *jac = f.determinant();
+                    *ic = (f * fibres.at(idx)).norm_squared();
+                }
+            });
     }
 }
 
@@ -261,6 +269,9 @@ pub struct Transfer {
     prolongation: Separable,
     /// `F` at the coarse nodes, `[F11, F12, F21, F22]`.
     coarse_f: [Vec<f64>; 4],
+    /// Scratch of the restriction, and of the prolongation of each component of `F`.
+    restriction_scratch: Vec<f64>,
+    prolongation_scratch: [Vec<f64>; 4],
 }
 
 impl Transfer {
@@ -280,20 +291,24 @@ impl Transfer {
             Restriction::Injection => Taps::injection(n, factor),
         };
         let prolong_1d = |n: usize| Taps::interpolation(interpolation, n, factor);
+        let restriction = Separable {
+            input: fine,
+            output: coarse,
+            along_x: restrict_1d(fine.nx()),
+            along_y: restrict_1d(fine.ny()),
+        };
+        let prolongation = Separable {
+            input: coarse,
+            output: fine,
+            along_x: prolong_1d(coarse.nx()),
+            along_y: prolong_1d(coarse.ny()),
+        };
         Ok(Self {
             factor,
-            restriction: Separable::new(
-                fine,
-                coarse,
-                restrict_1d(fine.nx()),
-                restrict_1d(fine.ny()),
-            ),
-            prolongation: Separable::new(
-                coarse,
-                fine,
-                prolong_1d(coarse.nx()),
-                prolong_1d(coarse.ny()),
-            ),
+            restriction_scratch: restriction.scratch(),
+            prolongation_scratch: std::array::from_fn(|_| prolongation.scratch()),
+            restriction,
+            prolongation,
             coarse_f: std::array::from_fn(|_| coarse.zeros()),
         })
     }
@@ -332,7 +347,8 @@ impl Transfer {
     /// # Errors
     /// [`Error::ShapeMismatch`] if a field does not fit its grid.
     pub fn restrict(&mut self, fine: &[f64], coarse: &mut [f64]) -> Result<()> {
-        self.restriction.apply("restriction", fine, coarse)
+        self.restriction
+            .apply("restriction", fine, coarse, &mut self.restriction_scratch)
     }
 
     /// Interpolates the coarse nodal field `coarse` to every fine node.
@@ -340,7 +356,12 @@ impl Transfer {
     /// # Errors
     /// [`Error::ShapeMismatch`] if a field does not fit its grid.
     pub fn prolong(&mut self, coarse: &[f64], fine: &mut [f64]) -> Result<()> {
-        self.prolongation.apply("prolongation", coarse, fine)
+        self.prolongation.apply(
+            "prolongation",
+            coarse,
+            fine,
+            &mut self.prolongation_scratch[0],
+        )
     }
 
     /// Prolongs the coarse nodal deformation gradient `f_coarse = [F11, F12, F21, F22]`
@@ -357,9 +378,14 @@ impl Transfer {
     ) -> Result<()> {
         self.check_fine("deformation", out.grid())?;
         fibres.check_grid(self.fine())?;
-        for (c, f) in f_coarse.iter().zip(out.f.iter_mut()) {
-            self.prolongation.apply("deformation gradient", c, f)?;
-        }
+        let prolongation = &self.prolongation;
+        f_coarse
+            .par_iter()
+            .zip(out.f.par_iter_mut())
+            .zip(self.prolongation_scratch.par_iter_mut())
+            .try_for_each(|((c, f), scratch)| {
+                prolongation.apply("deformation gradient", c, f, scratch)
+            })?;
         out.update_invariants(fibres);
         Ok(())
     }
