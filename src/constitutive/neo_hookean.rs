@@ -15,6 +15,7 @@ use crate::error::{ensure_positive, Result};
 /// 2D neo-Hookean energy `W(Fe) = mu/2 (Fe : Fe - 2)`; `dW/dFe = mu Fe`,
 /// `d^2W/dFe^2 = mu I` (isotropic: the fibre direction is ignored).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "NeoHookeanParams")]
 pub struct NeoHookean {
     /// Shear modulus `mu` (stress units; paper: 2000).
     pub mu: f64,
@@ -51,6 +52,7 @@ impl PassiveEnergy for NeoHookean {
 /// Quadratic volumetric penalty `U(J) = alpha/2 (J - 1)^2`, `U' = alpha (J - 1)`,
 /// `U'' = alpha`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "QuadraticPenaltyParams")]
 pub struct QuadraticPenalty {
     /// Penalty modulus `alpha` (stress units; paper: 1200).
     pub alpha: f64,
@@ -73,5 +75,46 @@ impl VolumetricEnergy for QuadraticPenalty {
     fn evaluate(&self, j: f64) -> (f64, f64, f64) {
         let d = j - 1.0;
         (0.5 * self.alpha * d * d, self.alpha * d, self.alpha)
+    }
+}
+
+/// Unchecked [`NeoHookean`] parameters, as read from a configuration.
+#[derive(Deserialize)]
+struct NeoHookeanParams {
+    mu: f64,
+}
+
+impl TryFrom<NeoHookeanParams> for NeoHookean {
+    type Error = crate::Error;
+
+    fn try_from(p: NeoHookeanParams) -> Result<Self> {
+        Self::try_new(p.mu)
+    }
+}
+
+/// Unchecked [`QuadraticPenalty`] parameters, as read from a configuration.
+#[derive(Deserialize)]
+struct QuadraticPenaltyParams {
+    alpha: f64,
+}
+
+impl TryFrom<QuadraticPenaltyParams> for QuadraticPenalty {
+    type Error = crate::Error;
+
+    fn try_from(p: QuadraticPenaltyParams) -> Result<Self> {
+        Self::try_new(p.alpha)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deserialising_validates_the_moduli() {
+        let ok: NeoHookean = serde_json::from_str(r#"{"mu": 2000.0}"#).unwrap();
+        assert_eq!(ok.mu, 2000.0);
+        assert!(serde_json::from_str::<NeoHookean>(r#"{"mu": -1.0}"#).is_err());
+        assert!(serde_json::from_str::<QuadraticPenalty>(r#"{"alpha": 0.0}"#).is_err());
     }
 }
