@@ -295,10 +295,11 @@ fn decaying_cosine_with_fractional_period_is_within_the_sampling_bounds() {
         .collect();
     let ind = indicators(&c, &vec![1.0; len]);
     // maxima at k P - delta (delta ~ 0.03). A maximum counts once the series has fallen
-    // by the prominence after it: 0.4 (1 - cos(2 pi x / P)) >= 0.15 takes
-    // x >= x_min = P acos(1 - 0.15 / 0.4) / (2 pi) (the decay only deepens the fall), so
+    // by the prominence p after it: 0.4 (1 - cos(2 pi x / P)) >= p takes
+    // x >= x_min = P acos(1 - p / 0.4) / (2 pi) (the decay only deepens the fall), so
     // the turn at 16 P = 596.8 is not yet confirmed at t = 600: 15 cycles.
-    let x_min = period * (1.0 - 0.15 / 0.4_f64).acos() / (2.0 * PI);
+    let p = Thresholds::default().prominence;
+    let x_min = period * (1.0 - p / 0.4_f64).acos() / (2.0 * PI);
     let expect = (1..)
         .take_while(|&k| k as f64 * period + x_min <= 600.0)
         .count();
@@ -346,7 +347,7 @@ fn prominence_rejects_noise_on_a_periodic_series() {
         .collect();
     let amplitude = vec![1.0; len];
     let ind = indicators(&noisy, &amplitude);
-    // noise of +-0.02 makes bumps of prominence <= 0.04 < 0.15; the turns have 0.8 - 0.04
+    // noise of +-0.02 makes bumps of prominence <= 0.04 < 0.25; the turns have 0.8 - 0.04
     assert_eq!(ind.cycles, 14);
     assert_eq!(ind.classification, Classification::Stable);
     let bare = Thresholds {

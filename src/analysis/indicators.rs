@@ -60,11 +60,11 @@ use crate::error::{ensure_non_negative, Error, Result};
 #[serde(default, deny_unknown_fields)]
 pub struct Thresholds {
     /// Minimum prominence of a local maximum of `Cmax` to count as a peak (units of
-    /// `Cmax`). Default `0.15`, from a rigid spiral pair of the reference problem
-    /// (200 x 200, sampled every time unit): each turn gives a peak of prominence
-    /// 0.50–0.52 (paper definition) / 0.76–0.80 (mean-removed), and the trough between
-    /// two turns carries secondary bumps of prominence 0.052–0.060 / 0.075–0.085 that
-    /// must not count as cycles. `0.15` sits well between the two for both definitions
+    /// `Cmax`). Default `0.25`, from the rigid continuation of the default initial
+    /// condition (paper definition, sampled every time unit): each turn of the spiral
+    /// pair gives a peak of prominence 0.39–0.41, and half a turn later the symmetric
+    /// pair gives a partial match of prominence 0.18 that must not count as a cycle;
+    /// the coupled stable runs keep the populations at 0.31–0.40 and 0.16–0.21
     /// (`docs/analysis.md`).
     pub prominence: f64,
     /// Fewest peaks for a periodic classification. Default `5`: the period spread is
@@ -89,7 +89,7 @@ pub struct Thresholds {
 impl Default for Thresholds {
     fn default() -> Self {
         Self {
-            prominence: 0.15,
+            prominence: 0.25,
             min_cycles: 5,
             max_period_cv: 0.1,
             min_peak_ratio: 0.75,
