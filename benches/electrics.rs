@@ -1,13 +1,23 @@
-//! Rigid-tissue electrical step and bare Aliev–Panfilov kernel, in cell-updates/s.
+//! Electrical steps and the bare Aliev–Panfilov kernel, in cell-updates/s.
 //!
-//! `cargo bench --bench electrics`. Each grid starts from the default broken-wave
-//! protocol run to `t = 40` (past the break), so fronts, refractory tails and resting
-//! tissue are all present, as in the paper's runs.
+//! `cargo bench --bench electrics -- --noplot`. Each grid starts from the default
+//! broken-wave protocol run to `t = 40` (past the break), so fronts, refractory tails and
+//! resting tissue are all present, as in the paper's runs.
+//!
+//! - `rigid_step`: one step of the rigid pre-run (5-point diffusion, no source);
+//! - `tensor_step`: one step as in a coupled run, the 9-point `TensorDiffusion` of a
+//!   deformed tissue (`K = J F^-1 D F^-T` for a uniform stretch plus a smooth
+//!   perturbation) and the stretch-activated current `SacSource` of the same
+//!   deformation; also the refill of that operator (`update_from_nodal`), done once per
+//!   mechanics interval;
+//! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row.
 
 use std::hint::black_box;
 
+use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
 use cardiomech::electrics::protocol::Prerun;
-use cardiomech::electrics::NoSource;
+use cardiomech::electrics::{NoSource, TissueStepper};
+use cardiomech::fd::TensorDiffusion;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
 use cardiomech::Grid;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -37,6 +47,77 @@ fn rigid_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// Nodal deformation gradient `F` (row-major) of a uniform stretch `diag(1.1, 0.95)`
+/// plus a smooth periodic perturbation of a few per cent.
+fn deformation_gradient(grid: &Grid, x: f64, y: f64) -> [f64; 4] {
+    let [lx, ly] = grid.extent();
+    let (kx, ky) = (std::f64::consts::TAU / lx, std::f64::consts::TAU / ly);
+    [
+        1.1 + 0.05 * (kx * x).sin() * (ky * y).cos(),
+        0.03 * (kx * x + ky * y).sin(),
+        0.02 * (kx * x).cos(),
+        0.95 + 0.04 * (2.0 * ky * y).cos(),
+    ]
+}
+
+/// `K = J F^-1 D F^-T` for `D = diag(2, 1)`: `(Kxx, Kyy, Kxy)`.
+fn pulled_back(f: [f64; 4]) -> (f64, f64, f64) {
+    let j = f[0] * f[3] - f[1] * f[2];
+    // F^-1 = adj(F) / J, so J F^-1 D F^-T = adj D adj^T / J
+    let adj = [f[3], -f[1], -f[2], f[0]];
+    let (d0, d1) = (2.0, 1.0);
+    let kxx = (adj[0] * adj[0] * d0 + adj[1] * adj[1] * d1) / j;
+    let kyy = (adj[2] * adj[2] * d0 + adj[3] * adj[3] * d1) / j;
+    let kxy = (adj[0] * adj[2] * d0 + adj[1] * adj[3] * d1) / j;
+    (kxx, kyy, kxy)
+}
+
+fn tensor_step(c: &mut Criterion) {
+    let n = 200;
+    let half = n as f64 / 2.0;
+    let prerun = Prerun {
+        grid: Grid::try_new(n, n, 1.0, [-half, -half]).unwrap(),
+        t_end: 40.0,
+        ..Prerun::default()
+    };
+    let grid = prerun.grid;
+    let mut state = prerun.run().unwrap();
+    let f: Vec<[f64; 4]> = (0..grid.len())
+        .map(|c| {
+            let (i, j) = grid.ij(c);
+            let [x, y] = grid.coords(i, j);
+            deformation_gradient(&grid, x, y)
+        })
+        .collect();
+    let k: Vec<(f64, f64, f64)> = f.iter().map(|&f| pulled_back(f)).collect();
+    let kxx: Vec<f64> = k.iter().map(|k| k.0).collect();
+    let kyy: Vec<f64> = k.iter().map(|k| k.1).collect();
+    let kxy: Vec<f64> = k.iter().map(|k| k.2).collect();
+    let ic: Vec<f64> = f.iter().map(|f| f[0] * f[0] + f[2] * f[2]).collect();
+    let tensor = TensorDiffusion::from_nodal(grid, &kxx, &kyy, &kxy).unwrap();
+    let mut sac = SacSource::new(
+        StretchActivatedCurrent::try_new(0.3, SacForm::Invariant).unwrap(),
+        grid.nx(),
+        grid.ny(),
+    );
+    sac.update(&ic);
+    let model = prerun.model;
+    let mut stepper = TissueStepper::try_new(model, tensor, Scheme::SemiImplicit, 0.02).unwrap();
+    let mut group = c.benchmark_group("tensor_step");
+    group.throughput(Throughput::Elements(grid.len() as u64));
+    group.bench_function(BenchmarkId::new("semi-implicit+sac", n), |b| {
+        b.iter(|| stepper.step_with(black_box(&mut state), &sac).unwrap())
+    });
+    group.bench_function(BenchmarkId::new("update_from_nodal", n), |b| {
+        b.iter(|| {
+            stepper
+                .update_diffusion(|op| op.update_from_nodal(black_box(&kxx), &kyy, &kxy))
+                .unwrap()
+        })
+    });
+    group.finish();
+}
+
 fn ap_kernel(c: &mut Criterion) {
     let n = 4096;
     let model = AlievPanfilov::default();
@@ -61,6 +142,6 @@ fn ap_kernel(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = rigid_step, ap_kernel
+    targets = rigid_step, tensor_step, ap_kernel
 }
 criterion_main!(benches);

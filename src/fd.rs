@@ -88,24 +88,64 @@ impl DiffusionOperator for ConstantDiagonal {
         let nx = self.grid.nx();
         let (jm, jp) = self.grid.neighbours_y(j);
         let (cx, cy) = self.weights();
-        let c0 = -2.0 * (cx + cy);
+        let stencil = FivePoint {
+            c0: -2.0 * (cx + cy),
+            cx,
+            cy,
+        };
         let row = &v[j * nx..(j + 1) * nx];
         let below = &v[jm * nx..(jm + 1) * nx];
         let above = &v[jp * nx..(jp + 1) * nx];
-        let out = &mut out[..nx];
-        // periodic ends
-        out[0] = c0 * row[0] + cx * (row[nx - 1] + row[1]) + cy * (below[0] + above[0]);
-        out[nx - 1] =
-            c0 * row[nx - 1] + cx * (row[nx - 2] + row[0]) + cy * (below[nx - 1] + above[nx - 1]);
-        // branch-free interior (vectorises)
-        for i in 1..nx - 1 {
-            out[i] = c0 * row[i] + cx * (row[i - 1] + row[i + 1]) + cy * (below[i] + above[i]);
-        }
+        five_point_row(&stencil, row, below, above, &mut out[..nx]);
     }
 
     fn spectral_radius_bound(&self) -> f64 {
         let (cx, cy) = self.weights();
         4.0 * (cx + cy)
+    }
+}
+
+/// The weights of the 5-point stencil: centre `c0 = -2 (cx + cy)`, `cx = dxx / h^2`,
+/// `cy = dyy / h^2`.
+#[derive(Clone, Copy)]
+struct FivePoint {
+    c0: f64,
+    cx: f64,
+    cy: f64,
+}
+
+impl FivePoint {
+    /// `c0 v + cx (v_W + v_E) + cy (v_S + v_N)` from the centre and the two neighbour sums.
+    #[inline(always)]
+    fn node(self, centre: f64, west_east: f64, south_north: f64) -> f64 {
+        self.cx
+            .mul_add(west_east, self.cy.mul_add(south_north, self.c0 * centre))
+    }
+}
+
+/// The 5-point stencil on a whole row into `out` (length `nx`): the periodic ends, then
+/// the interior on equal-length shifted slices (no bounds checks, vectorised). Compiled
+/// for AVX-512, AVX2+FMA and NEON with runtime dispatch (the multiply–adds are fused
+/// there; a CPU without FMA runs the generic build, with `mul_add` a slow library call).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn five_point_row(stencil: &FivePoint, row: &[f64], below: &[f64], above: &[f64], out: &mut [f64]) {
+    let nx = out.len();
+    out[0] = stencil.node(row[0], row[nx - 1] + row[1], below[0] + above[0]);
+    out[nx - 1] = stencil.node(
+        row[nx - 1],
+        row[nx - 2] + row[0],
+        below[nx - 1] + above[nx - 1],
+    );
+    let out = &mut out[1..nx - 1];
+    let n = out.len();
+    let (west, centre, east) = (&row[..n], &row[1..n + 1], &row[2..n + 2]);
+    let (south, north) = (&below[1..n + 1], &above[1..n + 1]);
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = stencil.node(centre[k], west[k] + east[k], south[k] + north[k]);
     }
 }
 
@@ -195,16 +235,6 @@ impl SymmetricTensor {
             && self.yy >= 0.0
             && self.xx * self.yy - self.xy * self.xy >= -Self::DET_TOLERANCE * trace * trace
     }
-
-    /// Mean of four tensors (the corner value of four nodal tensors).
-    #[inline]
-    fn mean4(a: Self, b: Self, c: Self, d: Self) -> Self {
-        Self {
-            xx: 0.25 * (a.xx + b.xx + c.xx + d.xx),
-            yy: 0.25 * (a.yy + b.yy + c.yy + d.yy),
-            xy: 0.25 * (a.xy + b.xy + c.xy + d.xy),
-        }
-    }
 }
 
 /// `Div(K Grad v)` for a spatially varying symmetric positive semi-definite tensor field
@@ -245,9 +275,11 @@ impl SymmetricTensor {
 ///
 /// Three arrays of edge weights (X faces, Y faces, corners), refilled in place by
 /// [`TensorDiffusion::update_from_nodal`] / [`TensorDiffusion::update_from_corners`]
-/// without allocation. [`DiffusionOperator::apply_row`] reads three field rows and five
-/// weight rows and is branch-free in the interior of the row.
-#[derive(Clone, Debug, PartialEq)]
+/// without allocation, in a few passes over whole rows (corner tensors into a scratch
+/// copy, validation, face averages, Gershgorin bound). [`DiffusionOperator::apply_row`]
+/// reads three field rows and five weight rows and is branch-free in the interior of the
+/// row.
+#[derive(Clone, Debug)]
 pub struct TensorDiffusion {
     grid: Grid,
     /// `Kxx` at the X face `(i + 1/2, j)` over `h^2`, at index `(i, j)`.
@@ -258,6 +290,44 @@ pub struct TensorDiffusion {
     corner: Vec<f64>,
     /// Gershgorin bound of the spectral radius.
     radius: f64,
+    /// Scratch of a refill: the corner tensors being validated. Not part of the
+    /// operator's value (ignored by `PartialEq`).
+    corners: CornerTensors,
+}
+
+/// Two operators are equal if they act identically: same grid, weights and bound.
+impl PartialEq for TensorDiffusion {
+    fn eq(&self, other: &Self) -> bool {
+        self.grid == other.grid
+            && self.x_face == other.x_face
+            && self.y_face == other.y_face
+            && self.corner == other.corner
+            && self.radius == other.radius
+    }
+}
+
+/// Corner tensors `K(i + 1/2, j + 1/2)` at the flat index of node `(i, j)`.
+#[derive(Clone, Debug)]
+struct CornerTensors {
+    xx: Vec<f64>,
+    yy: Vec<f64>,
+    xy: Vec<f64>,
+}
+
+impl CornerTensors {
+    /// The tensor of corner `n`.
+    fn at(&self, n: usize) -> SymmetricTensor {
+        SymmetricTensor {
+            xx: self.xx[n],
+            yy: self.yy[n],
+            xy: self.xy[n],
+        }
+    }
+
+    /// The first corner (smallest flat index) that is not finite and PSD.
+    fn first_invalid(&self) -> Option<usize> {
+        (0..self.xx.len()).find(|&n| !self.at(n).is_finite_psd())
+    }
 }
 
 impl TensorDiffusion {
@@ -290,7 +360,10 @@ impl TensorDiffusion {
     /// [`Error::NotPositiveSemiDefinite`] if `k` is not finite and PSD.
     pub fn uniform(grid: Grid, k: SymmetricTensor) -> Result<Self> {
         let mut op = Self::zero(grid);
-        op.refill(|_, _| k)?;
+        op.corners.xx.fill(k.xx);
+        op.corners.yy.fill(k.yy);
+        op.corners.xy.fill(k.xy);
+        op.refill()?;
         Ok(op)
     }
 
@@ -301,15 +374,10 @@ impl TensorDiffusion {
     /// As [`TensorDiffusion::from_corners`].
     pub fn update_from_corners(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
         self.check_lengths(kxx, kyy, kxy)?;
-        let g = self.grid;
-        self.refill(|i, j| {
-            let c = g.idx(i, j);
-            SymmetricTensor {
-                xx: kxx[c],
-                yy: kyy[c],
-                xy: kxy[c],
-            }
-        })
+        self.corners.xx.copy_from_slice(kxx);
+        self.corners.yy.copy_from_slice(kyy);
+        self.corners.xy.copy_from_slice(kxy);
+        self.refill()
     }
 
     /// Refills the operator in place from nodal values (no allocation); a corner takes
@@ -320,21 +388,11 @@ impl TensorDiffusion {
     pub fn update_from_nodal(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
         self.check_lengths(kxx, kyy, kxy)?;
         let g = self.grid;
-        let node = |n: usize| SymmetricTensor {
-            xx: kxx[n],
-            yy: kyy[n],
-            xy: kxy[n],
-        };
-        self.refill(|i, j| {
-            let ip = g.neighbours_x(i).1;
-            let jp = g.neighbours_y(j).1;
-            SymmetricTensor::mean4(
-                node(g.idx(i, j)),
-                node(g.idx(ip, j)),
-                node(g.idx(i, jp)),
-                node(g.idx(ip, jp)),
-            )
-        })
+        let c = &mut self.corners;
+        for (nodal, corner) in [(kxx, &mut c.xx), (kyy, &mut c.yy), (kxy, &mut c.xy)] {
+            corner_means(&g, nodal, corner);
+        }
+        self.refill()
     }
 
     /// An operator with all weights zero (to be refilled).
@@ -345,6 +403,11 @@ impl TensorDiffusion {
             y_face: grid.zeros(),
             corner: grid.zeros(),
             radius: 0.0,
+            corners: CornerTensors {
+                xx: grid.zeros(),
+                yy: grid.zeros(),
+                xy: grid.zeros(),
+            },
         }
     }
 
@@ -354,64 +417,63 @@ impl TensorDiffusion {
         self.grid.check_len("diffusion tensor Kxy", kxy)
     }
 
-    /// Validates every corner tensor given by `corner(i, j)`, then overwrites the weights.
-    fn refill(&mut self, corner: impl Fn(usize, usize) -> SymmetricTensor) -> Result<()> {
-        let g = self.grid;
-        for j in 0..g.ny() {
-            for i in 0..g.nx() {
-                let k = corner(i, j);
-                if !k.is_finite_psd() {
-                    return Err(Error::NotPositiveSemiDefinite {
-                        what: "diffusion tensor (corner value)",
-                        index: g.idx(i, j),
-                        xx: k.xx,
-                        yy: k.yy,
-                        xy: k.xy,
-                    });
-                }
-            }
+    /// Validates the corner tensors of the scratch, then overwrites the weights: a face
+    /// takes the mean of the corners at its ends, row by row.
+    fn refill(&mut self) -> Result<()> {
+        if let Some(index) = self.corners.first_invalid() {
+            let k = self.corners.at(index);
+            return Err(Error::NotPositiveSemiDefinite {
+                what: "diffusion tensor (corner value)",
+                index,
+                xx: k.xx,
+                yy: k.yy,
+                xy: k.xy,
+            });
         }
-        let inv_h2 = 1.0 / g.cell_area();
+        let g = self.grid;
+        let nx = g.nx();
+        let scale = 0.5 / g.cell_area();
+        let c = &self.corners;
         for j in 0..g.ny() {
             let jm = g.neighbours_y(j).0;
-            for i in 0..g.nx() {
-                let im = g.neighbours_x(i).0;
-                let here = corner(i, j);
-                let n = g.idx(i, j);
-                self.x_face[n] = 0.5 * (here.xx + corner(i, jm).xx) * inv_h2;
-                self.y_face[n] = 0.5 * (here.yy + corner(im, j).yy) * inv_h2;
-                self.corner[n] = 0.5 * here.xy * inv_h2;
+            let row = j * nx..(j + 1) * nx;
+            let (xx, xx_below) = (&c.xx[row.clone()], &c.xx[jm * nx..(jm + 1) * nx]);
+            for ((w, here), below) in self.x_face[row.clone()].iter_mut().zip(xx).zip(xx_below) {
+                *w = (here + below) * scale;
+            }
+            let yy = &c.yy[row.clone()];
+            let y_face = &mut self.y_face[row.clone()];
+            y_face[0] = (yy[0] + yy[nx - 1]) * scale;
+            for ((w, here), west) in y_face[1..].iter_mut().zip(&yy[1..]).zip(yy) {
+                *w = (here + west) * scale;
+            }
+            for (w, xy) in self.corner[row.clone()].iter_mut().zip(&c.xy[row]) {
+                *w = xy * scale;
             }
         }
         self.radius = self.gershgorin();
         Ok(())
     }
 
-    /// Weights of the 8 edges of node `(i, j)`, in the order of [`stencil`]
-    /// (E, W, N, S, NE, SW, NW, SE).
-    fn edge_weights(&self, i: usize, j: usize) -> [f64; 8] {
-        let g = &self.grid;
-        let im = g.neighbours_x(i).0;
-        let jm = g.neighbours_y(j).0;
-        [
-            self.x_face[g.idx(i, j)],
-            self.x_face[g.idx(im, j)],
-            self.y_face[g.idx(i, j)],
-            self.y_face[g.idx(i, jm)],
-            self.corner[g.idx(i, j)],
-            self.corner[g.idx(im, jm)],
-            -self.corner[g.idx(im, j)],
-            -self.corner[g.idx(i, jm)],
-        ]
-    }
-
-    /// `max_n (|L_nn| + sum_m |L_nm|)`.
+    /// `max_n (|L_nn| + sum_m |L_nm|)`, with the edge weights of each node in the order
+    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE).
     fn gershgorin(&self) -> f64 {
         let g = &self.grid;
+        let nx = g.nx();
+        fn row(f: &[f64], j: usize, nx: usize) -> &[f64] {
+            &f[j * nx..(j + 1) * nx]
+        }
         let mut radius = 0.0_f64;
         for j in 0..g.ny() {
-            for i in 0..g.nx() {
-                let w = self.edge_weights(i, j);
+            let jm = g.neighbours_y(j).0;
+            let (xf, yf) = (row(&self.x_face, j, nx), row(&self.y_face, j, nx));
+            let (cr, cr_s) = (row(&self.corner, j, nx), row(&self.corner, jm, nx));
+            let yf_s = row(&self.y_face, jm, nx);
+            for i in 0..nx {
+                let im = g.neighbours_x(i).0;
+                let w = [
+                    xf[i], xf[im], yf[i], yf_s[i], cr[i], cr_s[im], -cr[im], -cr_s[i],
+                ];
                 let diagonal: f64 = w.iter().sum();
                 let off: f64 = w.iter().map(|x| x.abs()).sum();
                 radius = radius.max(diagonal.abs() + off);
@@ -421,12 +483,28 @@ impl TensorDiffusion {
     }
 }
 
+/// Corner means of a nodal field: corner `(i + 1/2, j + 1/2)` (at the index of node
+/// `(i, j)`) is the mean of nodes `(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)`,
+/// periodic, computed row by row.
+fn corner_means(grid: &Grid, nodal: &[f64], corner: &mut [f64]) {
+    let nx = grid.nx();
+    for (j, out) in corner.chunks_exact_mut(nx).enumerate() {
+        let jp = grid.neighbours_y(j).1;
+        let (here, above) = (&nodal[j * nx..(j + 1) * nx], &nodal[jp * nx..(jp + 1) * nx]);
+        let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
+        out[nx - 1] = mean(nx - 1, 0);
+        for (i, o) in out[..nx - 1].iter_mut().enumerate() {
+            *o = mean(i, i + 1);
+        }
+    }
+}
+
 /// `sum_e w_e (v_e - c)` over the 8 edges of a node (E, W, N, S, NE, SW, NW, SE).
 #[inline(always)]
 fn stencil(c: f64, v: [f64; 8], w: [f64; 8]) -> f64 {
     let mut acc = w[0] * (v[0] - c);
     for k in 1..8 {
-        acc += w[k] * (v[k] - c);
+        acc = w[k].mul_add(v[k] - c, acc);
     }
     acc
 }
@@ -449,10 +527,7 @@ impl DiffusionOperator for TensorDiffusion {
             corner: &self.corner[j * nx..(j + 1) * nx],
             corner_below: &self.corner[jm * nx..(jm + 1) * nx],
         };
-        let out = &mut out[..nx];
-        out[0] = rows.node(nx - 1, 0, 1);
-        out[nx - 1] = rows.node(nx - 2, nx - 1, 0);
-        tensor_interior(&rows, &mut out[1..nx - 1]);
+        tensor_row(&rows, &mut out[..nx]);
     }
 
     fn spectral_radius_bound(&self) -> f64 {
@@ -508,11 +583,19 @@ fn shifted(f: &[f64], start: usize, n: usize) -> &[f64] {
     &f[start..start + n]
 }
 
-/// `(L v)` at columns `1..nx-1` of a row into `out` (length `nx - 2`): the same
-/// arithmetic as [`Rows::node`], on equal-length shifted slices so that the loop has no
-/// bounds checks and vectorises; compiled for the SIMD extensions found at run time.
-#[multiversion::multiversion(targets = "simd")]
-fn tensor_interior<'a>(rows: &Rows<'a>, out: &mut [f64]) {
+/// `(L v)` on a whole row into `out` (length `nx`): the periodic ends by [`Rows::node`],
+/// the interior by the same arithmetic on equal-length shifted slices so that the loop
+/// has no bounds checks and vectorises; dispatched like [`five_point_row`].
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn tensor_row<'a>(rows: &Rows<'a>, out: &mut [f64]) {
+    let nx = out.len();
+    out[0] = rows.node(nx - 1, 0, 1);
+    out[nx - 1] = rows.node(nx - 2, nx - 1, 0);
+    let out = &mut out[1..nx - 1];
     let n = out.len();
     let centre = |f| shifted(f, 1, n);
     let east = |f| shifted(f, 2, n);

@@ -103,10 +103,24 @@ impl SacSource {
 
 impl Source for SacSource {
     fn add_row(&self, _t: f64, j: usize, v_row: &[f64], out: &mut [f64]) {
-        let g = &self.conductance[j * self.nx..(j + 1) * self.nx];
-        for ((o, &v), &g) in out.iter_mut().zip(v_row).zip(g) {
-            *o -= g * (v - 1.0);
-        }
+        subtract_current(
+            &self.conductance[j * self.nx..(j + 1) * self.nx],
+            v_row,
+            out,
+        );
+    }
+}
+
+/// `out -= g (v - 1)` over a row, compiled for AVX-512, AVX2+FMA and NEON with runtime
+/// dispatch (the loop is autovectorised, the multiply–add fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn subtract_current(g: &[f64], v_row: &[f64], out: &mut [f64]) {
+    for ((o, &v), &g) in out.iter_mut().zip(v_row).zip(g) {
+        *o = (-g).mul_add(v - 1.0, *o);
     }
 }
 

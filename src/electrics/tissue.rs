@@ -37,6 +37,9 @@ use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
 /// Fewest cells per rayon task (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
 
+/// Bands per rayon thread and step (see the module docs).
+pub const BANDS_PER_THREAD: usize = 1;
+
 /// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step.
 ///
 /// Implementations must be pure functions of their inputs (and of `self`) so that the
@@ -187,7 +190,7 @@ pub struct TissueStepper<M, D> {
     diffusion: D,
     scheme: Scheme,
     dt: f64,
-    band_rows: usize,
+    min_band_rows: usize,
     v_next: Vec<f64>,
     row_scratch: Vec<f64>,
 }
@@ -210,14 +213,14 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         model.check_step(scheme, dt)?;
         check_stability(&diffusion, dt)?;
         let grid = *diffusion.grid();
-        let band_rows = MIN_BAND_CELLS.div_ceil(grid.nx()).min(grid.ny());
-        let n_bands = grid.ny().div_ceil(band_rows);
+        let min_band_rows = MIN_BAND_CELLS.div_ceil(grid.nx()).min(grid.ny());
+        let n_bands = grid.ny().div_ceil(min_band_rows);
         Ok(Self {
             model,
             diffusion,
             scheme,
             dt,
-            band_rows,
+            min_band_rows,
             v_next: grid.zeros(),
             row_scratch: vec![0.0; n_bands * grid.nx()],
         })
@@ -319,7 +322,8 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         let grid = *self.grid();
         let nx = grid.nx();
         let ns = self.model.n_states();
-        let band = self.band_rows * nx;
+        let band_rows = self.band_rows();
+        let band = band_rows * nx;
         let band_kernel = BandKernel {
             model: &self.model,
             diffusion: &self.diffusion,
@@ -338,7 +342,7 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
             .zip(self.row_scratch.par_chunks_mut(nx))
             .enumerate()
             .filter_map(|(b, ((v_out, s_out), scratch))| {
-                band_kernel.advance(b * self.band_rows, v_out, s_out, scratch)
+                band_kernel.advance(b * band_rows, v_out, s_out, scratch)
             })
             .min_by_key(|o| o.index);
         if let Some(o) = offender {
@@ -354,6 +358,15 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         std::mem::swap(&mut state.v, &mut self.v_next);
         state.t += self.dt;
         Ok(())
+    }
+
+    /// Rows per band: the rows shared out over [`BANDS_PER_THREAD`] bands per thread of
+    /// the current rayon pool, but at least [`MIN_BAND_CELLS`] cells. The band layout
+    /// does not change the result (see the module docs).
+    fn band_rows(&self) -> usize {
+        let ny = self.grid().ny();
+        let bands = rayon::current_num_threads() * BANDS_PER_THREAD;
+        ny.div_ceil(bands).max(self.min_band_rows)
     }
 
     fn check_state(&self, state: &TissueState) -> Result<()> {

@@ -70,7 +70,7 @@
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
-use super::{IonicModel, Scheme};
+use super::{division_free, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
 
 /// The Aliev–Panfilov model (parameters of SPEC §2 by default).
@@ -266,6 +266,7 @@ struct Coefficients {
     mu1: f64,
     mu2: f64,
     dt_mu1: f64,
+    four_dt_mu1: f64,
     dt_eps: f64,
     one_plus_dt_eps: f64,
     flush_below: f64,
@@ -284,6 +285,7 @@ impl Coefficients {
             mu1: p.mu1,
             mu2: p.mu2,
             dt_mu1: dt * p.mu1,
+            four_dt_mu1: 4.0 * dt * p.mu1,
             dt_eps: dt * p.eps,
             one_plus_dt_eps: 1.0 + dt * p.eps,
             flush_below: p.flush_below,
@@ -300,31 +302,33 @@ impl Coefficients {
         }
     }
 
-    /// (29)–(30) with one divide and one square root (see the module docs).
+    /// (29)–(30) with one square root and one division-free reciprocal (see the module
+    /// docs), multiply–adds fused.
     #[inline(always)]
     fn semi_implicit(&self, v: f64, w: f64, source: f64) -> (f64, f64) {
-        let num = v + self.dt * (source - v * w);
-        let den = 1.0 + self.dt_k * (v - self.a1) * (v - 1.0);
+        let num = self.dt.mul_add((-v).mul_add(w, source), v);
+        let den = (self.dt_k * (v - self.a1)).mul_add(v - 1.0, 1.0);
         let den2 = den * den;
-        let kk = self.k * num * (num - self.one_plus_a2 * den);
-        let p = self.mu2 * den + num;
-        let qa = self.dt_mu1 * den2 * den;
-        let qb = self.one_plus_dt_eps * p * den2 + self.dt_mu1 * kk * den;
-        let qc = (self.dt_eps * kk - w * den2) * p;
-        let x = qb + (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
-        let r = 1.0 / (den * x);
+        let kk = self.k * num * (-self.one_plus_a2).mul_add(den, num);
+        let p = self.mu2.mul_add(den, num);
+        let qa4 = self.four_dt_mu1 * den2 * den;
+        let qb = (self.one_plus_dt_eps * p).mul_add(den2, self.dt_mu1 * kk * den);
+        let qc = self.dt_eps.mul_add(kk, -w * den2) * p;
+        let x = qb + qb.mul_add(qb, -qa4 * qc).max(0.0).sqrt();
+        let r = division_free::recip(den * x);
         (self.flush(num * x * r), self.flush(-2.0 * qc * den * r))
     }
 
-    /// Forward Euler on both variables, old values on the right-hand side.
+    /// Forward Euler on both variables, old values on the right-hand side; the divide of
+    /// the recovery rate is the division-free reciprocal.
     #[inline(always)]
     fn explicit_euler(&self, v: f64, w: f64, source: f64) -> (f64, f64) {
-        let fv = -self.k * v * (v - self.a1) * (v - 1.0) - v * w;
-        let fw =
-            -(self.eps + self.mu1 * w / (self.mu2 + v)) * (w + self.k * v * (v - self.one_plus_a2));
+        let fv = (-self.k * v * (v - self.a1)).mul_add(v - 1.0, -v * w);
+        let rate = (self.mu1 * w).mul_add(division_free::recip(self.mu2 + v), self.eps);
+        let fw = -rate * (self.k * v).mul_add(v - self.one_plus_a2, w);
         (
-            self.flush(v + self.dt * (fv + source)),
-            self.flush(w + self.dt * fw),
+            self.flush(self.dt.mul_add(fv + source, v)),
+            self.flush(self.dt.mul_add(fw, w)),
         )
     }
 }

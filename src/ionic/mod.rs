@@ -28,6 +28,7 @@ use crate::error::{ensure_positive, Error, Result};
 pub mod aliev_panfilov;
 pub mod appendix_a;
 pub mod cell;
+mod division_free;
 
 pub use aliev_panfilov::AlievPanfilov;
 
