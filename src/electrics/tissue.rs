@@ -14,11 +14,11 @@
 //! the row, which reads the old `v` (shared, read-only) and writes the new `v` into a
 //! second buffer and the states in place. Every cell's new value is a function of old
 //! values only, computed by the same instructions whatever thread runs it, so the
-//! result is bitwise independent of the thread count and of the band size. Bands are
-//! at least [`MIN_BAND_CELLS`] cells so that rayon's per-task cost (about a
-//! microsecond) stays small against the work of a band, even at 200 x 200 where a whole
-//! step is a few tens of microseconds. All buffers are allocated at construction; a step
-//! allocates nothing.
+//! result is bitwise independent of the thread count and of the band size. A step
+//! makes [`BANDS_PER_THREAD`] bands per thread of the current rayon pool (one fork-join
+//! per step: at 200 x 200 a whole step is a few tens of microseconds, and every extra
+//! task and wake-up costs about a microsecond), each of at least [`MIN_BAND_CELLS`]
+//! cells. All buffers are allocated at construction; a step allocates nothing.
 //!
 //! # Blow-up detection
 //!
