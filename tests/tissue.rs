@@ -49,7 +49,8 @@ fn small_protocol(half_x: f64) -> Protocol {
 
 #[test]
 fn results_are_bitwise_independent_of_the_thread_count() {
-    // 64 x 200: bands of 64 rows, so 4 rayon tasks
+    // 64 x 200 cells: one band per thread (at least MIN_BAND_CELLS each), so 1 and 2
+    // threads split the rows differently
     let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
     let run = |threads: usize, scheme: Scheme| {
         let pool = rayon::ThreadPoolBuilder::new()

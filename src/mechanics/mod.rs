@@ -2,7 +2,7 @@
 //!
 //! Solves `Div P + b = 0`, `P = dPsi/dF(F; Fo)`, for a periodic displacement `u` on the
 //! mechanics grid (paper eq. (26); SPEC §1, §3), written only against
-//! [`StrainEnergy`](crate::constitutive::StrainEnergy): a new energy needs no change
+//! [`StrainEnergy`]: a new energy needs no change
 //! here.
 //!
 //! - [`lattice`]: bilinear (Q1) elements on the periodic lattice of mechanics nodes,
