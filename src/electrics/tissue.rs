@@ -290,7 +290,9 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         self.step_with(state, &NoSource)
     }
 
-    /// Advances `state` by `n` steps with `source`.
+    /// Advances `state` by `n` steps with `source`. The time after step `k` is
+    /// `t0 + k dt` (`t0` the time on entry), not a running sum of `dt`: a run of
+    /// 30000 steps of 0.02 ends at `t0 + 600` to the last bit.
     ///
     /// # Errors
     /// As [`TissueStepper::step_with`]; the run stops at the first error.
@@ -300,7 +302,12 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         n: usize,
         source: &S,
     ) -> Result<()> {
-        (0..n).try_for_each(|_| self.step_with(state, source))
+        let t0 = state.t;
+        for k in 1..=n {
+            self.step_with(state, source)?;
+            state.t = t0 + k as f64 * self.dt;
+        }
+        Ok(())
     }
 
     /// One step from `state.t` to `state.t + dt` with the per-cell `source`.
@@ -501,5 +508,22 @@ mod tests {
         assert!(s.v().iter().all(|&x| (x - v).abs() < 1e-12));
         assert!(s.states().iter().all(|&x| (x - w).abs() < 1e-12));
         assert!((s.t() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn run_counts_time_in_steps_not_in_a_running_sum() {
+        let grid = Grid::try_new(8, 6, 1.0, [0.0; 2]).unwrap();
+        let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+        let m = AlievPanfilov::default();
+        let mut st = TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.02).unwrap();
+        let mut summed = st.resting_state();
+        for _ in 0..3000 {
+            st.step(&mut summed).unwrap();
+        }
+        assert_ne!(summed.t(), 60.0, "a running sum of 0.02 is not exact");
+        let mut counted = st.resting_state();
+        st.run(&mut counted, 3000, &NoSource).unwrap();
+        assert_eq!(counted.t(), 60.0);
+        assert_eq!(counted.v(), summed.v());
     }
 }
