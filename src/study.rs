@@ -4,17 +4,17 @@
 //! program (or the sweep) gets exactly the same results.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{AnalysisConfig, CmaxTrace};
+use crate::analysis::{AnalysisConfig, CmaxTrace, CorrelationPeak, Sample as CmaxSample};
 use crate::conduction::Conductivity;
 use crate::constitutive::{PaperMaterial, Vec2};
 use crate::coupled::{
     CoupledSetup, CoupledState, CoupledStepper, Observer, SacForm, Sample, Stepping,
-    StretchActivatedCurrent,
+    StretchActivatedCurrent, Timings,
 };
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
 use crate::electrics::protocol::Prerun;
@@ -289,9 +289,12 @@ fn timings_from_seconds<'de, D: serde::Deserializer<'de>>(
 }
 
 /// Records the run statistics and the probes, and keeps the frames at local maxima of
-/// `Cmax` for the pictures (if `peak_frames`).
+/// `Cmax` that may turn out peaks, for the pictures (if `peak_frames`).
 struct Recorder {
     trace: CmaxTrace,
+    /// `Cmax` of every sample of `trace` (for the prominence of candidate peaks).
+    cmax: Vec<f64>,
+    min_prominence: f64,
     probes: Vec<usize>,
     probe_rows: Vec<Vec<f64>>,
     max_j: f64,
@@ -299,17 +302,20 @@ struct Recorder {
     newton_sum: f64,
     count: u64,
     peak_frames: bool,
-    candidates: Vec<(f64, f64, Vec<f64>)>,
-    /// Time, `Cmax` and map of the previous sample (the buffer is reused).
-    previous: Option<(f64, f64)>,
+    candidates: Vec<PeakFrame>,
+    /// The map of the previous sample (the buffer is reused).
     previous_map: Vec<f64>,
     rising: bool,
 }
+
+/// A potential map at a local maximum of `Cmax`, and the index of its sample.
+type PeakFrame = (usize, Vec<f64>);
 
 impl Observer for Recorder {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         let tissue = &sample.state.tissue;
         let peak = self.trace.record(tissue.t(), tissue.v())?;
+        self.cmax.push(peak.cmax);
         let ns = tissue.n_states();
         let mut row = vec![tissue.t()];
         for &p in &self.probes {
@@ -322,33 +328,269 @@ impl Observer for Recorder {
         self.newton_sum += sample.report.newton.iterations as f64;
         self.count += 1;
         if self.peak_frames {
-            self.keep_peak_frame(tissue.t(), peak.cmax, tissue.v());
+            self.keep_peak_frame(tissue.v());
         }
         Ok(())
     }
 }
 
+/// Names of the recorder's arrays in a run checkpoint (`docs/outputs.md`).
+mod arrays {
+    pub const CMAX_T: &str = "cmax_t";
+    pub const CMAX: &str = "cmax";
+    pub const SHIFT_X: &str = "cmax_shift_x";
+    pub const SHIFT_Y: &str = "cmax_shift_y";
+    pub const AMPLITUDE: &str = "cmax_relative_amplitude";
+    pub const PROBES: &str = "probe_rows";
+    pub const STATISTICS: &str = "run_statistics";
+    pub const TIMINGS: &str = "timings";
+    pub const PEAK_INDEX: &str = "peak_index";
+    pub const PEAK_FRAMES: &str = "peak_frames";
+}
+
 impl Recorder {
-    fn keep_peak_frame(&mut self, t: f64, cmax: f64, v: &[f64]) {
-        // keep the frame of every local maximum of Cmax (a peak is confirmed one sample
-        // late); only confirmed maxima are copied out of the reused buffer
-        if let Some((t_prev, c_prev)) = self.previous {
+    fn new(config: &Config, reference: &[f64], intervals: u64, peak_frames: bool) -> Result<Self> {
+        let grid = config.electrics.grid;
+        let mut trace = CmaxTrace::try_new(&grid, reference, &config.analysis)?;
+        trace.reserve(intervals as usize + 1);
+        let mut cmax = Vec::with_capacity(intervals as usize + 1);
+        cmax.push(trace.record(0.0, reference)?.cmax);
+        Ok(Self {
+            trace,
+            cmax,
+            min_prominence: config.analysis.thresholds.prominence,
+            probes: config
+                .output
+                .probes
+                .iter()
+                .map(|&p| nearest_node(&grid, p))
+                .collect(),
+            probe_rows: Vec::new(),
+            max_j: 0.0,
+            mean_j_sum: 0.0,
+            newton_sum: 0.0,
+            count: 0,
+            peak_frames,
+            candidates: Vec::new(),
+            previous_map: Vec::with_capacity(grid.len()),
+            rising: false,
+        })
+    }
+
+    /// Keeps the frame of every local maximum of `Cmax` that is or may become a peak
+    /// of the analysis: a maximum is confirmed one sample late, and frames are copied
+    /// out of the reused buffer only then; a candidate is dropped as soon as its
+    /// prominence can no longer reach the threshold (see [`may_become_peak`]), so only
+    /// a few maps are held (and checkpointed).
+    fn keep_peak_frame(&mut self, v: &[f64]) {
+        let n = self.cmax.len();
+        // the first observed sample (index 1) has no observed predecessor
+        if n > 2 {
             let was_rising = self.rising;
-            self.rising = cmax > c_prev;
+            self.rising = self.cmax[n - 1] > self.cmax[n - 2];
             if was_rising && !self.rising {
-                self.candidates
-                    .push((t_prev, c_prev, self.previous_map.clone()));
+                self.candidates.push((n - 2, self.previous_map.clone()));
+                let (cmax, min) = (&self.cmax, self.min_prominence);
+                self.candidates.retain(|c| may_become_peak(cmax, c.0, min));
             }
         }
-        self.previous = Some((t, cmax));
         self.previous_map.clear();
         self.previous_map.extend_from_slice(v);
     }
+
+    /// The candidate peak frames: time, `Cmax`, map.
+    fn peak_frames(&self) -> impl Iterator<Item = (f64, f64, &[f64])> {
+        let samples = self.trace.samples();
+        self.candidates
+            .iter()
+            .map(move |(k, frame)| (samples[*k].t, samples[*k].peak.cmax, frame.as_slice()))
+    }
+
+    /// Adds everything recorded so far to `chk` (arrays of [`arrays`]), with the time
+    /// spent so far.
+    fn save(&self, chk: Checkpoint, timings: &Timings) -> Checkpoint {
+        let samples = self.trace.samples();
+        let column = |f: fn(&CmaxSample) -> f64| samples.iter().map(f).collect::<Vec<_>>();
+        let statistics = vec![
+            self.max_j,
+            self.mean_j_sum,
+            self.newton_sum,
+            self.count as f64,
+            f64::from(u8::from(self.rising)),
+        ];
+        chk.with_array(arrays::CMAX_T, column(|s| s.t))
+            .with_array(arrays::CMAX, self.cmax.clone())
+            .with_array(arrays::SHIFT_X, column(|s| s.peak.shift_x as f64))
+            .with_array(arrays::SHIFT_Y, column(|s| s.peak.shift_y as f64))
+            .with_array(arrays::AMPLITUDE, column(|s| s.relative_amplitude))
+            .with_array(arrays::PROBES, self.probe_rows.concat())
+            .with_array(arrays::STATISTICS, statistics)
+            .with_array(arrays::TIMINGS, timings.to_seconds().to_vec())
+            .with_array(
+                arrays::PEAK_INDEX,
+                self.candidates.iter().map(|c| c.0 as f64).collect(),
+            )
+            .with_array(
+                arrays::PEAK_FRAMES,
+                self.candidates
+                    .iter()
+                    .flat_map(|c| c.1.iter().copied())
+                    .collect(),
+            )
+    }
+
+    /// Restores what [`Recorder::save`] stored, for the run continuing from `state`
+    /// (the state of the same checkpoint, read from `path`); returns the time spent
+    /// before it. Nothing is changed on error.
+    fn restore(&mut self, chk: &Checkpoint, path: &Path, state: &CoupledState) -> Result<Timings> {
+        let corrupt = |reason: String| Error::format(path, reason);
+        let t = chk.array(arrays::CMAX_T)?;
+        let n = t.len();
+        let column = |name| chk.array_of_len(name, n);
+        let (cmax, sx, sy, amplitude) = (
+            column(arrays::CMAX)?,
+            column(arrays::SHIFT_X)?,
+            column(arrays::SHIFT_Y)?,
+            column(arrays::AMPLITUDE)?,
+        );
+        let samples: Vec<CmaxSample> = (0..n)
+            .map(|k| CmaxSample {
+                t: t[k],
+                peak: CorrelationPeak {
+                    cmax: cmax[k],
+                    shift_x: sx[k] as isize,
+                    shift_y: sy[k] as isize,
+                },
+                relative_amplitude: amplitude[k],
+            })
+            .collect();
+        let statistics = chk.array_of_len(arrays::STATISTICS, 5)?;
+        let count = statistics[3] as u64;
+        if t.last() != Some(&state.tissue.t()) || n as u64 != count + 1 || count != state.intervals
+        {
+            return Err(corrupt(format!(
+                "{n} Cmax samples and {count} recorded intervals do not match the state at t = {} after {} intervals",
+                state.tissue.t(),
+                state.intervals
+            )));
+        }
+        let width = 1 + 2 * self.probes.len();
+        let probes = chk.array_of_len(arrays::PROBES, width * count as usize)?;
+        let peak_index = chk.array(arrays::PEAK_INDEX)?;
+        if peak_index.iter().any(|&k| !(k >= 1.0 && k < n as f64)) {
+            return Err(corrupt("peak frame index outside the Cmax series".into()));
+        }
+        let frame_len = state.tissue.v().len();
+        let frames = chk.array_of_len(arrays::PEAK_FRAMES, peak_index.len() * frame_len)?;
+        let timings: [f64; 4] = chk
+            .array_of_len(arrays::TIMINGS, 4)?
+            .try_into()
+            .expect("4 values");
+        let timings = Timings::from_seconds(timings)?;
+        self.trace.restore_samples(samples)?;
+        self.cmax = cmax.to_vec();
+        self.probe_rows = probes.chunks_exact(width).map(<[f64]>::to_vec).collect();
+        self.max_j = statistics[0];
+        self.mean_j_sum = statistics[1];
+        self.newton_sum = statistics[2];
+        self.count = count;
+        self.rising = statistics[4] != 0.0;
+        self.candidates = peak_index
+            .iter()
+            .zip(frames.chunks_exact(frame_len))
+            .map(|(&k, frame)| (k as usize, frame.to_vec()))
+            .collect();
+        // the previous sample is the checkpoint's own state
+        self.previous_map.clear();
+        self.previous_map.extend_from_slice(state.tissue.v());
+        Ok(timings)
+    }
+}
+
+/// Whether the local maximum `k` of the series `cmax` recorded so far may still have
+/// a prominence of at least `min` (`analysis::indicators::prominence`) once the series
+/// is complete: its left base is final, its right base only once a higher sample
+/// follows (before, more samples can only lower it and raise the prominence).
+fn may_become_peak(cmax: &[f64], k: usize, min: f64) -> bool {
+    let height = cmax[k];
+    let base = |side: &mut dyn Iterator<Item = &f64>| {
+        side.take_while(|&&v| v <= height)
+            .fold(height, |low, &v| low.min(v))
+    };
+    let left = base(&mut cmax[..k].iter().rev());
+    let after = &cmax[k + 1..];
+    let right = if after.iter().any(|&v| v > height) {
+        base(&mut after.iter())
+    } else {
+        f64::NEG_INFINITY
+    };
+    height - left.max(right) >= min
+}
+
+/// Name of the restart checkpoint of a run in its output directory.
+pub const RUN_CHECKPOINT: &str = "checkpoint.chk";
+
+/// How [`run_case`] treats a checkpoint left in its output directory by an earlier,
+/// interrupted run of the same case.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Restart {
+    /// Continue from `checkpoint.chk` if it was written for the same configuration and
+    /// initial condition and reads back intact; otherwise start over.
+    #[default]
+    Resume,
+    /// Start from the initial condition whatever is there.
+    Fresh,
+}
+
+/// Where [`run_case`] started from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Origin {
+    /// From the initial condition: no checkpoint.
+    Initial,
+    /// From the checkpoint, at time `t` after `intervals` mechanics intervals.
+    Resumed {
+        /// Mechanics intervals already done.
+        intervals: u64,
+        /// Time of the checkpoint.
+        t: f64,
+    },
+    /// From the initial condition: a checkpoint was there but not used, for the reason
+    /// given (another configuration or initial condition, a corrupt file, or
+    /// [`Restart::Fresh`]).
+    Discarded(String),
+}
+
+/// What [`run_case`] reports while it runs.
+#[derive(Clone, Copy, Debug)]
+pub enum RunEvent<'a> {
+    /// Before the first interval: where the run starts from.
+    Started {
+        /// The restart checkpoint.
+        checkpoint: &'a Path,
+        /// Whether it was used.
+        origin: &'a Origin,
+    },
+    /// After each mechanics interval.
+    Progress {
+        /// Intervals done.
+        done: u64,
+        /// Intervals of the whole run.
+        total: u64,
+    },
 }
 
 /// Runs one coupled case from `init` (its time is reset to 0) and writes into `out`:
 /// `cmax.csv`, `summary.json`, `probes.csv`, `cmax.png`, `v_peak_*.png`, `v_end.png`,
-/// `w_end.png`, `deformed_grid.png`, `fields_end.vts`.
+/// `w_end.png`, `deformed_grid.png`, `fields_end.vts`, and every
+/// `[output] checkpoint_every` intervals the restart checkpoint `checkpoint.chk`
+/// ([`RUN_CHECKPOINT`]).
+///
+/// With [`Restart::Resume`] a checkpoint of the same case (same configuration, same
+/// initial condition) is continued from, and the outputs are bitwise those of an
+/// uninterrupted run (wall times aside): the checkpoint holds the coupled state and
+/// everything recorded so far (the `Cmax` series, the probe rows, the `|J - 1|` and
+/// Newton statistics, the maps at the `Cmax` peaks, the time spent). `events` first
+/// gets [`RunEvent::Started`], then a [`RunEvent::Progress`] per interval.
 ///
 /// # Errors
 /// Invalid configuration; numerical errors of the coupled stepper (blow-up,
@@ -357,16 +599,39 @@ pub fn run_case(
     config: &Config,
     init: TissueState,
     out: &Path,
-    progress: &mut dyn FnMut(u64, u64),
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
 ) -> Result<RunSummary> {
     create_dir(out)?;
     let start = Instant::now();
-    let checkpoint = out.join("checkpoint.chk");
-    let options = SimulateOptions {
-        checkpoint: Some(&checkpoint),
-        peak_frames: true,
+    let checkpoint = out.join(RUN_CHECKPOINT);
+    let (case, origin) = match (restart, checkpoint.exists()) {
+        (_, false) => (Case::new(config, init, true)?, Origin::Initial),
+        (Restart::Fresh, true) => (
+            Case::new(config, init, true)?,
+            Origin::Discarded("a fresh start was asked for".into()),
+        ),
+        (Restart::Resume, true) => {
+            let mut case = Case::new(config, init.clone(), true)?;
+            match case.resume(&checkpoint) {
+                Ok(()) => {
+                    let origin = Origin::Resumed {
+                        intervals: case.state.intervals,
+                        t: case.state.tissue.t(),
+                    };
+                    (case, origin)
+                }
+                Err(reason) => (Case::new(config, init, true)?, Origin::Discarded(reason)),
+            }
+        }
     };
-    let simulation = simulate(config, init, options, progress)?;
+    events(RunEvent::Started {
+        checkpoint: &checkpoint,
+        origin: &origin,
+    });
+    let simulation = case.run(Some(&checkpoint), &mut |done, total| {
+        events(RunEvent::Progress { done, total })
+    })?;
     simulation.write_cmax(out)?;
     simulation.write_probes(config, out)?;
     simulation.write_pictures(config, out)?;
@@ -402,7 +667,7 @@ pub struct Simulation {
 /// Runs one coupled case from `init` (its time is reset to 0) to `[coupling] t_end`,
 /// recording `Cmax(t)`, the probes and the area change; `progress(done, total)` is
 /// called after every mechanics interval. Nothing is written except the checkpoints of
-/// `options`.
+/// `options` (it never resumes from one: see [`run_case`]).
 ///
 /// # Errors
 /// As [`run_case`].
@@ -412,85 +677,160 @@ pub fn simulate(
     options: SimulateOptions<'_>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Simulation> {
-    let start = Instant::now();
-    let cfg = &config.coupling;
-    let grid = config.electrics.grid;
-    let setup = CoupledSetup {
-        grid,
-        spacing: config.mechanics.spacing,
-        conductivity: cfg.conductivity,
-        fibre: Vec2::new(cfg.fibre[0], cfg.fibre[1]),
-        stepping: Stepping {
-            dt: config.electrics.dt,
-            mechanics_interval: cfg.mechanics_interval,
-            scheme: config.electrics.scheme,
-        },
-        newton: config.mechanics.newton_options(),
-    };
-    let mut stepper = CoupledStepper::try_new(
-        &setup,
-        config.electrics.model,
-        config.mechanics.material()?,
-        LinearActivation { beta: cfg.beta },
-        StretchActivatedCurrent::try_new(cfg.gs, cfg.sac)?,
-    )?;
-    let mut init = init;
-    init.set_t(0.0);
-    let mut state = stepper.state_from(init);
-    let intervals = (cfg.t_end / setup.stepping.mechanics_dt()).round() as u64;
-    let mut recorder = Recorder {
-        trace: CmaxTrace::try_new(&grid, state.tissue.v(), &config.analysis)?,
-        probes: config
-            .output
-            .probes
-            .iter()
-            .map(|&p| nearest_node(&grid, p))
-            .collect(),
-        probe_rows: Vec::new(),
-        max_j: 0.0,
-        mean_j_sum: 0.0,
-        newton_sum: 0.0,
-        count: 0,
-        peak_frames: options.peak_frames,
-        candidates: Vec::new(),
-        previous: None,
-        previous_map: Vec::with_capacity(grid.len()),
-        rising: false,
-    };
-    recorder.trace.reserve(intervals as usize + 1);
-    recorder.trace.record(0.0, state.tissue.v())?;
-    let mut checkpoints = CheckpointObserver {
-        path: options.checkpoint.map(Path::to_path_buf),
-        every: config.output.checkpoint_every,
-        model: config.electrics.model.name().to_string(),
-        config: config.to_toml(),
-    };
-    let mut reporter = ProgressObserver {
-        total: intervals,
-        progress,
-    };
-    stepper.run(
-        &mut state,
-        intervals,
-        &mut [&mut recorder, &mut checkpoints, &mut reporter],
-    )?;
-    let summary = RunSummary {
-        beta: cfg.beta,
-        gs: cfg.gs,
-        analysis: recorder.trace.summary()?,
-        max_abs_j_minus_1: recorder.max_j,
-        mean_abs_j_minus_1: recorder.mean_j_sum / recorder.count.max(1) as f64,
-        newton_iterations_mean: recorder.newton_sum / recorder.count.max(1) as f64,
-        intervals: state.intervals,
-        timings: *stepper.timings(),
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    Ok(Simulation {
-        stepper,
-        state,
-        recorder,
-        summary,
-    })
+    Case::new(config, init, options.peak_frames)?.run(options.checkpoint, progress)
+}
+
+/// A coupled case ready to run: from the initial condition, or resumed.
+struct Case<'a> {
+    config: &'a Config,
+    stepper: PaperStepper,
+    state: CoupledState,
+    recorder: Recorder,
+    /// Intervals of the whole run.
+    intervals: u64,
+    /// Time spent before a resume.
+    earlier: Timings,
+    /// Identifies the initial condition in the checkpoints (`extra.initial_condition`).
+    init_fingerprint: serde_json::Value,
+    start: Instant,
+}
+
+impl<'a> Case<'a> {
+    fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
+        let start = Instant::now();
+        let cfg = &config.coupling;
+        let setup = CoupledSetup {
+            grid: config.electrics.grid,
+            spacing: config.mechanics.spacing,
+            conductivity: cfg.conductivity,
+            fibre: Vec2::new(cfg.fibre[0], cfg.fibre[1]),
+            stepping: Stepping {
+                dt: config.electrics.dt,
+                mechanics_interval: cfg.mechanics_interval,
+                scheme: config.electrics.scheme,
+            },
+            newton: config.mechanics.newton_options(),
+        };
+        let stepper = CoupledStepper::try_new(
+            &setup,
+            config.electrics.model,
+            config.mechanics.material()?,
+            LinearActivation { beta: cfg.beta },
+            StretchActivatedCurrent::try_new(cfg.gs, cfg.sac)?,
+        )?;
+        let init_fingerprint = serde_json::json!({
+            "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),
+            "states": format!("{:016x}", io::checkpoint::fingerprint(init.states())),
+        });
+        let mut init = init;
+        init.set_t(0.0);
+        let state = stepper.state_from(init);
+        let intervals = (cfg.t_end / setup.stepping.mechanics_dt()).round() as u64;
+        let recorder = Recorder::new(config, state.tissue.v(), intervals, peak_frames)?;
+        Ok(Self {
+            config,
+            stepper,
+            state,
+            recorder,
+            intervals,
+            earlier: Timings::default(),
+            init_fingerprint,
+            start,
+        })
+    }
+
+    /// The metadata of this case's checkpoints (time and step are the state's).
+    fn metadata(&self) -> Metadata {
+        Metadata::new(
+            self.config.electrics.model.name(),
+            self.config.electrics.grid,
+            0.0,
+            0,
+        )
+        .with_config(self.config.to_toml())
+        .with_extra(serde_json::json!({ "initial_condition": self.init_fingerprint }))
+    }
+
+    /// Continues from the checkpoint at `path` if it belongs to this case; otherwise
+    /// says why not (the case is then unusable: build a new one).
+    fn resume(&mut self, path: &Path) -> std::result::Result<(), String> {
+        let chk = Checkpoint::read(path).map_err(|e| e.to_string())?;
+        let expected = self.metadata();
+        if chk.meta.config != expected.config {
+            return Err("it was written for another configuration".into());
+        }
+        if chk.meta.extra != expected.extra {
+            return Err("it was written from another initial condition".into());
+        }
+        let decoded = CoupledState::from_checkpoint(
+            &chk,
+            &self.config.electrics.grid,
+            self.stepper.mechanics_grid(),
+            self.stepper.ionic(),
+        )
+        .and_then(|state| {
+            if state.intervals > self.intervals {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "{} intervals done, more than the run's {}",
+                        state.intervals, self.intervals
+                    ),
+                ));
+            }
+            self.stepper.resume(&state)?;
+            self.earlier = self.recorder.restore(&chk, path, &state)?;
+            Ok(state)
+        });
+        self.state = decoded.map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    /// Runs the remaining intervals, checkpointing to `checkpoint` if given.
+    fn run(
+        mut self,
+        checkpoint: Option<&Path>,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Simulation> {
+        let mut checkpoints = CheckpointObserver {
+            meta: self.metadata(),
+            recorder: &mut self.recorder,
+            path: checkpoint,
+            every: self.config.output.checkpoint_every,
+            earlier: self.earlier,
+        };
+        let mut reporter = ProgressObserver {
+            total: self.intervals,
+            progress,
+        };
+        self.stepper.run(
+            &mut self.state,
+            self.intervals,
+            &mut [&mut checkpoints, &mut reporter],
+        )?;
+        let recorder = self.recorder;
+        let count = recorder.count.max(1) as f64;
+        let mut timings = self.earlier;
+        timings += *self.stepper.timings();
+        let cfg = &self.config.coupling;
+        let summary = RunSummary {
+            beta: cfg.beta,
+            gs: cfg.gs,
+            analysis: recorder.trace.summary()?,
+            max_abs_j_minus_1: recorder.max_j,
+            mean_abs_j_minus_1: recorder.mean_j_sum / count,
+            newton_iterations_mean: recorder.newton_sum / count,
+            intervals: self.state.intervals,
+            timings,
+            seconds: self.start.elapsed().as_secs_f64(),
+        };
+        Ok(Simulation {
+            stepper: self.stepper,
+            state: self.state,
+            recorder,
+            summary,
+        })
+    }
 }
 
 impl Simulation {
@@ -502,6 +842,11 @@ impl Simulation {
     /// The recorded `Cmax(t)` series.
     pub fn trace(&self) -> &CmaxTrace {
         &self.recorder.trace
+    }
+
+    /// The final state.
+    pub fn state(&self) -> &CoupledState {
+        &self.state
     }
 
     /// The summary, consuming the simulation.
@@ -559,30 +904,32 @@ impl Observer for ProgressObserver<'_> {
     }
 }
 
-struct CheckpointObserver {
-    path: Option<PathBuf>,
+/// Feeds the recorder, then every `every` intervals writes the state and what the
+/// recorder holds to `path`.
+struct CheckpointObserver<'a> {
+    recorder: &'a mut Recorder,
+    path: Option<&'a Path>,
     every: u64,
-    model: String,
-    config: String,
+    meta: Metadata,
+    /// Time spent before a resume.
+    earlier: Timings,
 }
 
-impl Observer for CheckpointObserver {
+impl Observer for CheckpointObserver<'_> {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
+        self.recorder.observe(sample)?;
         let state = sample.state;
-        let Some(path) = &self.path else {
+        let Some(path) = self.path else {
             return Ok(());
         };
         if self.every == 0 || !state.intervals.is_multiple_of(self.every) {
             return Ok(());
         }
-        let meta = Metadata::new(
-            self.model.clone(),
-            *sample.grid,
-            state.tissue.t(),
-            state.intervals,
-        )
-        .with_config(self.config.clone());
-        write_checkpoint(path, meta, &state.tissue, Some(&state.displacement))
+        let mut timings = self.earlier;
+        timings += *sample.timings;
+        self.recorder
+            .save(state.to_checkpoint(self.meta.clone()), &timings)
+            .write(path)
     }
 }
 
@@ -606,29 +953,20 @@ pub fn write_checkpoint(
     chk.write(path)
 }
 
-/// Reads a coupled state written by [`write_checkpoint`] (e.g. the periodic
-/// `checkpoint.chk` of a run), for a model `model` on `grid`.
+/// Reads a coupled state written by [`write_checkpoint`] or
+/// [`CoupledState::to_checkpoint`] (e.g. the periodic `checkpoint.chk` of a run), for
+/// a model `model` on `grid`.
 ///
 /// # Errors
-/// [`Error::Format`] for a bad file or missing arrays, [`Error::ShapeMismatch`] if it
-/// does not fit `grid` and `model`.
+/// [`Error::Format`] for a bad file, missing arrays or another grid,
+/// [`Error::ShapeMismatch`] if it does not fit `model`.
 pub fn read_coupled_state<M: IonicModel + ?Sized>(
     path: &Path,
     grid: &Grid,
     mechanics_grid: &Grid,
     model: &M,
 ) -> Result<CoupledState> {
-    let chk = Checkpoint::read(path)?;
-    let v = chk.array_of_len("v", grid.len())?.to_vec();
-    let states = chk.array("states")?.to_vec();
-    let displacement = chk
-        .array_of_len("displacement", 2 * mechanics_grid.len())?
-        .to_vec();
-    Ok(CoupledState {
-        tissue: TissueState::from_fields(grid, model, chk.meta.time, v, states)?,
-        displacement,
-        intervals: chk.meta.step,
-    })
+    CoupledState::from_checkpoint(&Checkpoint::read(path)?, grid, mechanics_grid, model)
 }
 
 fn write_pictures<M, E, A>(
@@ -664,8 +1002,7 @@ where
     let chosen = pick_three(&peaks);
     for (k, t) in chosen.iter().enumerate() {
         if let Some((tc, c, frame)) = recorder
-            .candidates
-            .iter()
+            .peak_frames()
             .find(|(tc, _, _)| (tc - t).abs() < 1e-9)
         {
             field_png(
@@ -676,32 +1013,13 @@ where
             )?;
         }
     }
-    let samples = recorder.trace.samples();
-    let t: Vec<f64> = samples.iter().map(|s| s.t).collect();
-    let c: Vec<f64> = samples.iter().map(|s| s.peak.cmax).collect();
-    let markers: Vec<[f64; 2]> = analysis
-        .indicators
-        .peaks
-        .iter()
-        .map(|p| [p.0, p.1])
-        .collect();
-    io::line_plot(
-        out.join("cmax.png"),
-        &[io::Series::new("Cmax", &t, &c).with_markers(&markers)],
-        &io::LinePlotStyle {
-            labels: io::Labels::new(
-                format!(
-                    "Cmax(t), beta = {}, Gs = {}: {}",
-                    config.coupling.beta,
-                    config.coupling.gs,
-                    analysis.indicators.classification.label()
-                ),
-                "t",
-                "Cmax",
-            ),
-            ..Default::default()
-        },
-    )?;
+    let title = format!(
+        "Cmax(t), beta = {}, Gs = {}: {}",
+        config.coupling.beta,
+        config.coupling.gs,
+        analysis.indicators.classification.label()
+    );
+    plot_cmax(&out.join("cmax.png"), &recorder.trace, analysis, &title)?;
     io::deformed_grid(
         out.join("deformed_grid.png"),
         stepper.mechanics_grid(),
@@ -728,6 +1046,36 @@ where
         .scalar("Ic", deformation.fibre_invariant())
         .vector("u", &u_fine)
         .write(out.join("fields_end.vts"))
+}
+
+/// Draws `Cmax(t)` of `trace` with its peaks (`analysis`) marked, titled `title`, into
+/// the PNG `path` (the `cmax.png` of `run` and `analyze`; Figs. 2–6 A).
+///
+/// # Errors
+/// Drawing or I/O errors.
+pub fn plot_cmax(
+    path: &Path,
+    trace: &CmaxTrace,
+    analysis: &crate::analysis::AnalysisSummary,
+    title: &str,
+) -> Result<()> {
+    let samples = trace.samples();
+    let t: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let c: Vec<f64> = samples.iter().map(|s| s.peak.cmax).collect();
+    let markers: Vec<[f64; 2]> = analysis
+        .indicators
+        .peaks
+        .iter()
+        .map(|p| [p.0, p.1])
+        .collect();
+    io::line_plot(
+        path,
+        &[io::Series::new("Cmax", &t, &c).with_markers(&markers)],
+        &io::LinePlotStyle {
+            labels: io::Labels::new(title, "t", "Cmax"),
+            ..Default::default()
+        },
+    )
 }
 
 /// Prolongs the interleaved coarse displacement to the electrical grid (interleaved).
@@ -803,4 +1151,68 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 
 fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::indicators::local_maxima;
+
+    /// Noisy oscillations of `Cmax` (period 23 samples, decaying, with secondary
+    /// bumps and pseudo-random noise of amplitude `noise`).
+    fn series(seed: u64, len: usize, noise: f64) -> Vec<f64> {
+        let mut state = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (0..len)
+            .map(|k| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let r = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                let x = k as f64 * std::f64::consts::TAU / 23.0;
+                0.6 + 0.3 * x.cos() * (-(k as f64) / 400.0).exp()
+                    + 0.05 * (3.0 * x).cos()
+                    + noise * r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn pruned_candidates_keep_every_final_peak_and_drop_most_others() {
+        let min = crate::analysis::Thresholds::default().prominence;
+        for seed in 0..40 {
+            let y = series(seed, 300, 0.05 * (seed % 4) as f64);
+            let peaks = local_maxima(&y, min);
+            // simulate the recorder: candidates confirmed one sample late, pruned
+            let mut kept: Vec<usize> = Vec::new();
+            let mut maxima = 0;
+            for m in 3..=y.len() {
+                let prefix = &y[..m];
+                let (a, b, c) = (prefix[m - 3], prefix[m - 2], prefix[m - 1]);
+                if b > a && c <= b {
+                    maxima += 1;
+                    kept.push(m - 2);
+                    kept.retain(|&k| may_become_peak(prefix, k, min));
+                }
+                for p in &peaks {
+                    if *p + 1 < m {
+                        assert!(
+                            may_become_peak(prefix, *p, min),
+                            "seed {seed}: final peak {p} pruned at prefix {m}"
+                        );
+                    }
+                }
+            }
+            for p in &peaks {
+                assert!(kept.contains(p), "seed {seed}: peak {p} lost");
+            }
+            // the final maximum may be unconfirmable on the right: at most one extra
+            assert!(
+                kept.len() <= peaks.len() + 1,
+                "seed {seed}: {kept:?} {peaks:?}"
+            );
+            if seed % 4 != 0 {
+                assert!(maxima > kept.len(), "seed {seed}: nothing was pruned");
+            }
+        }
+    }
 }

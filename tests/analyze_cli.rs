@@ -88,6 +88,19 @@ fn translating_pattern_gives_cmax_one_and_the_shifts() {
     }
     assert_eq!(summary["correlation"], "paper");
     assert!(summary["vanish_time"].is_null());
+    assert_is_png(&out_dir.join("cmax.png"));
+}
+
+/// A PNG of plausible plot size (signature and IHDR dimensions).
+fn assert_is_png(path: &Path) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    let dim = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    let (width, height) = (dim(16), dim(20));
+    assert!(
+        (300..=2000).contains(&width) && (200..=2000).contains(&height),
+        "{width} x {height}"
+    );
 }
 
 #[test]
@@ -125,6 +138,7 @@ fn breathing_wave_is_stable_with_its_period() {
     assert_eq!(summary["cycles"], 9); // t = 10, ..., 90
     assert!((summary["mean_period"].as_f64().unwrap() - 10.0).abs() < 1e-9);
     assert_eq!(summary["classification"], "stable");
+    assert_is_png(&out_dir.join("cmax.png"));
 }
 
 #[test]

@@ -32,7 +32,6 @@
 pub mod correlation;
 pub mod indicators;
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -187,9 +186,32 @@ impl CmaxTrace {
                 s.t, s.peak.cmax, s.peak.shift_x, s.peak.shift_y
             ));
         }
-        std::fs::File::create(path)
-            .and_then(|mut f| f.write_all(out.as_bytes()))
-            .map_err(|e| Error::io(path, e))
+        crate::io::write_atomic(path, out.as_bytes())
+    }
+
+    /// Replaces the recorded series by `samples` recorded earlier against the same
+    /// reference (e.g. read back from a restart checkpoint), without correlating again.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the times are not finite and increasing or a
+    /// `Cmax` or amplitude is not finite (the series is then left unchanged).
+    pub fn restore_samples(&mut self, samples: Vec<Sample>) -> Result<()> {
+        let mut previous = f64::NEG_INFINITY;
+        for s in &samples {
+            if !(s.t.is_finite() && s.t > previous) {
+                return Err(Error::InvalidParameter {
+                    name: "restored sample time",
+                    value: s.t,
+                    reason: "must be finite and after the previous sample",
+                });
+            }
+            for value in [s.peak.cmax, s.relative_amplitude] {
+                crate::error::ensure_finite("restored sample", value)?;
+            }
+            previous = s.t;
+        }
+        self.samples = samples;
+        Ok(())
     }
 }
 

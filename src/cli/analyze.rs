@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use cardiomech::analysis::{AnalysisConfig, CmaxTrace, Correlation};
 use cardiomech::error::{ensure_positive, Error, Result};
-use cardiomech::io::npy;
+use cardiomech::io::{self, npy};
+use cardiomech::study::plot_cmax;
 use cardiomech::Grid;
 
 /// Correlate every frame of a stack with the first and classify the spiral.
@@ -14,7 +15,7 @@ pub struct Args {
     /// NPY stack of maps, shape (T, ny, nx), float64 or float32, C order; frame 0 is the
     /// reference.
     frames: PathBuf,
-    /// Output folder for cmax.csv and summary.json (created if missing).
+    /// Output folder for cmax.csv, summary.json and cmax.png (created if missing).
     #[arg(long, default_value = "out/analyze")]
     out: PathBuf,
     /// Time between consecutive frames.
@@ -25,7 +26,8 @@ pub struct Args {
     mean_removed: bool,
 }
 
-/// Runs the analysis and writes `cmax.csv` and `summary.json` into `--out`.
+/// Runs the analysis and writes `cmax.csv`, `summary.json` and the plot `cmax.png` into
+/// `--out`.
 pub fn run(args: Args) -> Result<()> {
     let dt = ensure_positive("dt", args.dt)?;
     let stack = npy::read(&args.frames)?;
@@ -52,10 +54,18 @@ pub fn run(args: Args) -> Result<()> {
     trace.write_csv(args.out.join("cmax.csv"))?;
     let summary = trace.summary()?;
     let json = serde_json::to_string_pretty(&summary).expect("the summary serialises");
-    let summary_path = args.out.join("summary.json");
-    std::fs::write(&summary_path, json + "\n").map_err(|e| Error::io(&summary_path, e))?;
+    io::write_atomic(args.out.join("summary.json"), (json + "\n").as_bytes())?;
+    let name = args.frames.file_name().map_or_else(
+        || args.frames.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let title = format!(
+        "Cmax(t) of {name}: {}",
+        summary.indicators.classification.label()
+    );
+    plot_cmax(&args.out.join("cmax.png"), &trace, &summary, &title)?;
     println!(
-        "{count} frames ({ny} x {nx}), {} correlation: {} ({} cycles); wrote {}/cmax.csv and summary.json",
+        "{count} frames ({ny} x {nx}), {} correlation: {} ({} cycles); wrote {}/cmax.csv, summary.json and cmax.png",
         config.correlation.label(),
         summary.indicators.classification,
         summary.indicators.cycles,

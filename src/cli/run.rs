@@ -1,8 +1,8 @@
 //! `cardiomech run`: one coupled case (the paper's Figs. 1–6).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use cardiomech::study::{load_or_run_init, run_case};
+use cardiomech::study::{load_or_run_init, run_case, Origin, Restart, RunEvent};
 
 /// Arguments of `cardiomech run`.
 #[derive(clap::Args)]
@@ -25,6 +25,10 @@ pub struct Args {
     /// Directory of the cached initial condition (made by `init` if missing or stale).
     #[arg(long, default_value = "out/init")]
     init: PathBuf,
+    /// Start from the initial condition even if OUT/checkpoint.chk holds an interrupted
+    /// run of the same case (by default the run resumes from it).
+    #[arg(long)]
+    fresh: bool,
 }
 
 /// Runs the case and prints the classification.
@@ -47,9 +51,17 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     });
     let init = load_or_run_init(&config, &args.init)?;
     let bar = super::progress_bar("coupled run");
-    let summary = run_case(&config, init, &out, &mut |done, total| {
-        bar.set_length(total);
-        bar.set_position(done);
+    let restart = if args.fresh {
+        Restart::Fresh
+    } else {
+        Restart::Resume
+    };
+    let summary = run_case(&config, init, &out, restart, &mut |event| match event {
+        RunEvent::Started { checkpoint, origin } => report_origin(&bar, checkpoint, origin),
+        RunEvent::Progress { done, total } => {
+            bar.set_length(total);
+            bar.set_position(done);
+        }
     })?;
     bar.finish_and_clear();
     let ind = &summary.analysis.indicators;
@@ -67,4 +79,20 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// Says on stderr whether the run resumes from its checkpoint, and why not.
+fn report_origin(bar: &indicatif::ProgressBar, checkpoint: &Path, origin: &Origin) {
+    let message = match origin {
+        Origin::Initial => return,
+        Origin::Resumed { intervals, t } => format!(
+            "resuming from {} at t = {t} ({intervals} mechanics intervals done)",
+            checkpoint.display()
+        ),
+        Origin::Discarded(reason) => format!(
+            "not resuming from {}: {reason}; starting over",
+            checkpoint.display()
+        ),
+    };
+    bar.suspend(|| eprintln!("{message}"));
 }

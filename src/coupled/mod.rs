@@ -8,10 +8,13 @@
 //! `J F^-1 D F^-T` and the SAC conductance, then run the electrical steps of the interval.
 //! [`CoupledStepper::run`] repeats it and hands every sample to [`Observer`]s.
 //!
-//! The full state is [`CoupledState`] (time, `v`, ionic states, displacement): the
-//! mechanics solve is a deterministic function of the activation and the warm start, so
-//! a run resumed from a saved [`CoupledState`] is bitwise identical to one that never
-//! stopped.
+//! The full state is [`CoupledState`] (time, `v`, ionic states, displacement, intervals
+//! done): the mechanics solve is a deterministic function of the activation and the
+//! warm start, and the conduction tensor and SAC conductance are recomputed from the
+//! solve at the start of every interval, so a run continued from a saved
+//! [`CoupledState`] (through [`CoupledState::to_checkpoint`] /
+//! [`CoupledState::from_checkpoint`] and [`CoupledStepper::resume`]) is bitwise
+//! identical to one that never stopped (`tests/restart.rs`).
 
 pub mod sac;
 
@@ -27,6 +30,7 @@ use crate::electrics::tissue::{TissueState, TissueStepper};
 use crate::error::{Error, Result};
 use crate::fd::TensorDiffusion;
 use crate::grid::Grid;
+use crate::io::{Checkpoint, Metadata};
 use crate::ionic::{IonicModel, Scheme};
 use crate::kinematics::ActivationLaw;
 use crate::mechanics::{self, NewtonOptions, NewtonReport, QuasiStatic};
@@ -85,6 +89,51 @@ pub struct CoupledState {
     pub intervals: u64,
 }
 
+impl CoupledState {
+    /// The state as a checkpoint (`docs/outputs.md`): metadata `meta` with its time and
+    /// step set to the state's time and intervals, and the arrays `v`, `states`
+    /// (cell-major) and `displacement` (interleaved).
+    pub fn to_checkpoint(&self, meta: Metadata) -> Checkpoint {
+        let meta = Metadata {
+            time: self.tissue.t(),
+            step: self.intervals,
+            ..meta
+        };
+        Checkpoint::new(meta)
+            .with_array("v", self.tissue.v().to_vec())
+            .with_array("states", self.tissue.states().to_vec())
+            .with_array("displacement", self.displacement.clone())
+    }
+
+    /// The state stored by [`CoupledState::to_checkpoint`], bit for bit, for `model`
+    /// on the electrical `grid` and the `mechanics_grid`.
+    ///
+    /// # Errors
+    /// [`Error::Format`] if an array is missing or has the wrong length, or the
+    /// checkpoint's grid is not `grid`; [`Error::ShapeMismatch`] or
+    /// [`Error::NonFinite`] for states that do not fit `model`.
+    pub fn from_checkpoint<M: IonicModel + ?Sized>(
+        chk: &Checkpoint,
+        grid: &Grid,
+        mechanics_grid: &Grid,
+        model: &M,
+    ) -> Result<Self> {
+        chk.check_grid(grid)?;
+        let v = chk.array_of_len("v", grid.len())?.to_vec();
+        let states = chk
+            .array_of_len("states", grid.len() * model.n_states())?
+            .to_vec();
+        let displacement = chk
+            .array_of_len("displacement", 2 * mechanics_grid.len())?
+            .to_vec();
+        Ok(Self {
+            tissue: TissueState::from_fields(grid, model, chk.meta.time, v, states)?,
+            displacement,
+            intervals: chk.meta.step,
+        })
+    }
+}
+
 /// Wall time spent in each part of a coupled run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Timings {
@@ -100,6 +149,42 @@ pub struct Timings {
     /// Observers (correlation analysis, probes, snapshots).
     #[serde(with = "seconds")]
     pub analysis: Duration,
+}
+
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, other: Self) {
+        self.electrics += other.electrics;
+        self.mechanics += other.mechanics;
+        self.transfer += other.transfer;
+        self.analysis += other.analysis;
+    }
+}
+
+impl Timings {
+    /// The four times in seconds: electrics, mechanics, transfer, analysis.
+    pub fn to_seconds(&self) -> [f64; 4] {
+        [self.electrics, self.mechanics, self.transfer, self.analysis].map(|d| d.as_secs_f64())
+    }
+
+    /// Timings from [`Timings::to_seconds`]' order.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a negative or non-finite time.
+    pub fn from_seconds(seconds: [f64; 4]) -> Result<Self> {
+        let [electrics, mechanics, transfer, analysis] = seconds.map(|s| {
+            Duration::try_from_secs_f64(s).map_err(|_| Error::InvalidParameter {
+                name: "time spent",
+                value: s,
+                reason: "must be finite and >= 0 seconds",
+            })
+        });
+        Ok(Self {
+            electrics: electrics?,
+            mechanics: mechanics?,
+            transfer: transfer?,
+            analysis: analysis?,
+        })
+    }
 }
 
 mod seconds {
@@ -134,6 +219,8 @@ pub struct Sample<'a> {
     pub deformation: &'a Deformation,
     /// The interval's report.
     pub report: &'a IntervalReport,
+    /// Wall time the stepper has spent so far (observers of this sample excluded).
+    pub timings: &'a Timings,
 }
 
 /// Watches a coupled run without editing the stepper (argmin's observers).
@@ -286,11 +373,26 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
             .displacement
             .copy_from_slice(self.mechanics.displacement());
         let solved = Instant::now();
+        self.refresh_deformation(&state.displacement)?;
+        let (max_abs_j_minus_1, mean_abs_j_minus_1) = self.deformation.area_change();
+        self.timings.transfer += (restricted - start) + solved.elapsed();
+        self.timings.mechanics += solved - restricted;
+        Ok(IntervalReport {
+            newton,
+            max_abs_j_minus_1,
+            mean_abs_j_minus_1,
+        })
+    }
+
+    /// Prolongates the interleaved mechanics `displacement` to the deformation at the
+    /// electrical nodes and refreshes from it the conduction tensor and the SAC
+    /// conductance (step 3 of `docs/coupling.md`).
+    fn refresh_deformation(&mut self, displacement: &[f64]) -> Result<()> {
         for ((ux, uy), u) in self
             .ux
             .iter_mut()
             .zip(self.uy.iter_mut())
-            .zip(state.displacement.chunks_exact(2))
+            .zip(displacement.chunks_exact(2))
         {
             *ux = u[0];
             *uy = u[1];
@@ -305,14 +407,54 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         self.tissue
             .update_diffusion(|op| conduction.fill(deformation, op))?;
         self.sac.update(self.deformation.fibre_invariant());
-        let (max_abs_j_minus_1, mean_abs_j_minus_1) = self.deformation.area_change();
-        self.timings.transfer += (restricted - start) + solved.elapsed();
-        self.timings.mechanics += solved - restricted;
-        Ok(IntervalReport {
-            newton,
-            max_abs_j_minus_1,
-            mean_abs_j_minus_1,
-        })
+        Ok(())
+    }
+
+    /// Prepares the stepper to continue from `state` (e.g. read back from a
+    /// checkpoint): checks that the state fits the grids and the ionic model, and
+    /// rebuilds from its displacement the deformation, conduction tensor and SAC
+    /// conductance the stepper that produced it holds. Nothing else carries over
+    /// between intervals (the mechanics solve is warm-started from
+    /// `state.displacement` alone, CG starts from zero, the direct factorisation is
+    /// recomputed every use), so continuing with `advance_interval` / `run` gives
+    /// bitwise the same states, and [`CoupledStepper::deformation`] the same field,
+    /// as the original stepper would have.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `state` does not fit the grids or the model; an
+    /// inverted prolonged deformation or an unstable step, as in
+    /// [`CoupledStepper::update_mechanics`].
+    pub fn resume(&mut self, state: &CoupledState) -> Result<()> {
+        self.check_fits(state)?;
+        self.refresh_deformation(&state.displacement)
+    }
+
+    fn check_fits(&self, state: &CoupledState) -> Result<()> {
+        let tissue = &state.tissue;
+        let ns = self.ionic().n_states();
+        let expected = [
+            ("potential", self.grid().len(), tissue.v().len()),
+            (
+                "ionic states",
+                self.grid().len() * ns,
+                tissue.states().len(),
+            ),
+            (
+                "displacement",
+                2 * self.mechanics_grid().len(),
+                state.displacement.len(),
+            ),
+        ];
+        for (what, expected, found) in expected {
+            if expected != found {
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected: format!("{expected} values"),
+                    found: format!("{found} values"),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// One mechanics interval: [`CoupledStepper::update_mechanics`], then
@@ -353,6 +495,7 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
                 mechanics_grid: self.transfer.coarse(),
                 deformation: &self.deformation,
                 report: &report,
+                timings: &self.timings,
             };
             for observer in observers.iter_mut() {
                 observer.observe(&sample)?;

@@ -156,6 +156,21 @@ impl Checkpoint {
         }
     }
 
+    /// Checks that the stored state lives on `grid`.
+    ///
+    /// # Errors
+    /// [`Error::Format`] naming both grids if the metadata's grid is another one.
+    pub fn check_grid(&self, grid: &Grid) -> Result<()> {
+        if self.meta.grid == *grid {
+            Ok(())
+        } else {
+            Err(self.error(format!(
+                "state on grid {:?}, expected {grid:?}",
+                self.meta.grid
+            )))
+        }
+    }
+
     /// Writes the checkpoint to `path` atomically (see [`super::write_atomic`]).
     ///
     /// # Errors
@@ -231,12 +246,25 @@ impl Checkpoint {
     }
 }
 
+/// A 64-bit fingerprint of `values` (FNV-1a of their little-endian bits): equal for
+/// bitwise equal arrays, to tell cheaply whether a checkpoint belongs to a given field
+/// (e.g. the initial condition of a run) without storing the field.
+pub fn fingerprint(values: &[f64]) -> u64 {
+    values.iter().fold(FNV_OFFSET, |h, x| {
+        x.to_le_bytes().iter().fold(h, |h, &b| fnv1a_byte(h, b))
+    })
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+fn fnv1a_byte(h: u64, b: u8) -> u64 {
+    (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+}
+
 /// FNV-1a, 64-bit: `h = (h xor byte) * 0x100000001b3` from `h = 0xcbf29ce484222325`.
 /// Any single changed byte changes the hash (each step is a bijection of `h`).
 fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    bytes.iter().fold(FNV_OFFSET, |h, &b| fnv1a_byte(h, b))
 }
 
 type Decoded<T> = std::result::Result<T, String>;
@@ -425,6 +453,23 @@ mod tests {
         // rewriting over an existing file works and leaves no temporary behind
         back.write(&path).unwrap();
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn fingerprint_is_the_hash_of_the_bytes_and_sees_every_bit() {
+        let values = [1.5, -0.0, f64::MIN_POSITIVE / 3.0, 1.0 / 3.0];
+        let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+        assert_eq!(fingerprint(&values), fnv1a64(&bytes));
+        // FNV-1a of the empty input is the offset basis; of "a", the published 0xaf63dc4c8601ec8c
+        assert_eq!(fingerprint(&[]), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        for k in 0..values.len() {
+            for bit in [0, 31, 63] {
+                let mut changed = values;
+                changed[k] = f64::from_bits(changed[k].to_bits() ^ (1 << bit));
+                assert_ne!(fingerprint(&changed), fingerprint(&values), "{k} {bit}");
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,383 @@
+//! Restart of the coupled problem: the stepper continued from a checkpoint read back
+//! from disk gives bitwise the state of an uninterrupted run, and `cardiomech run`
+//! killed with SIGKILL and rerun produces bitwise the files of an uninterrupted run.
+//! Unusable checkpoints (another configuration or initial condition, a corrupt file,
+//! `--fresh`) are not used, and the run says so.
+//!
+//! The tissue is 40 x 40 (h = 2, mechanics 10 x 10) from a short broken-wave pre-run,
+//! so an interval costs a few milliseconds.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use cardiomech::constitutive::Vec2;
+use cardiomech::coupled::{
+    CoupledSetup, CoupledState, CoupledStepper, Stepping, StretchActivatedCurrent,
+};
+use cardiomech::electrics::protocol::{BrokenWave, Protocol, Region, Segments};
+use cardiomech::electrics::TissueState;
+use cardiomech::io::{Checkpoint, Metadata};
+use cardiomech::kinematics::LinearActivation;
+use cardiomech::study::{self, Config, Origin, Restart, RunEvent, RUN_CHECKPOINT};
+use cardiomech::Grid;
+
+/// A 40 x 40 tissue (h = 2) with the broken-wave protocol scaled to it.
+fn small_config() -> Config {
+    let mut config = Config::default();
+    config.electrics.grid = Grid::try_new(40, 40, 2.0, [-40.0, -40.0]).unwrap();
+    config.electrics.t_end = 60.0;
+    config.electrics.protocol = Protocol::BrokenWave(BrokenWave {
+        segments: Segments {
+            excited: Region {
+                x: [-16.0, 16.0],
+                y: [0.0, 4.0],
+            },
+            refractory: Region {
+                x: [-16.0, 16.0],
+                y: [-2.0, 1.0],
+            },
+            w_r: 1.0,
+        },
+        break_time: 30.0,
+        keep_x: [-16.0, 16.0],
+        keep_y_min: 2.0,
+    });
+    config.coupling.beta = 0.2;
+    config.coupling.gs = 0.3;
+    config.output.checkpoint_every = 10;
+    config
+}
+
+/// A fresh directory for one test under Cargo's per-target temporary directory.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("restart-tests")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The initial condition of `small_config`, in the `init` directory layout.
+fn init_dir() -> &'static (PathBuf, TissueState) {
+    static INIT: OnceLock<(PathBuf, TissueState)> = OnceLock::new();
+    INIT.get_or_init(|| {
+        let dir = fresh_dir("init");
+        let (state, _) = study::run_init(&small_config(), &dir).unwrap();
+        (dir, state)
+    })
+}
+
+// ------------------------------------------------------------- the stepper
+
+type Stepper = CoupledStepper<
+    cardiomech::ionic::AlievPanfilov,
+    cardiomech::constitutive::PaperMaterial,
+    LinearActivation,
+>;
+
+fn stepper(config: &Config) -> Stepper {
+    let setup = CoupledSetup {
+        grid: config.electrics.grid,
+        spacing: config.mechanics.spacing,
+        conductivity: config.coupling.conductivity,
+        fibre: Vec2::new(1.0, 0.0),
+        stepping: Stepping {
+            dt: config.electrics.dt,
+            mechanics_interval: config.coupling.mechanics_interval,
+            scheme: config.electrics.scheme,
+        },
+        newton: config.mechanics.newton_options(),
+    };
+    CoupledStepper::try_new(
+        &setup,
+        config.electrics.model,
+        config.mechanics.material().unwrap(),
+        LinearActivation {
+            beta: config.coupling.beta,
+        },
+        StretchActivatedCurrent::try_new(config.coupling.gs, config.coupling.sac).unwrap(),
+    )
+    .unwrap()
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+fn assert_bitwise_equal(a: &CoupledState, b: &CoupledState) {
+    assert_eq!(a.intervals, b.intervals);
+    assert_eq!(a.tissue.t().to_bits(), b.tissue.t().to_bits());
+    assert_eq!(bits(a.tissue.v()), bits(b.tissue.v()), "v");
+    assert_eq!(
+        bits(a.tissue.states()),
+        bits(b.tissue.states()),
+        "ionic states"
+    );
+    assert_eq!(bits(&a.displacement), bits(&b.displacement), "displacement");
+}
+
+#[test]
+fn coupled_state_restarts_bitwise_from_a_checkpoint_on_disk() {
+    let config = small_config();
+    let (_, init) = init_dir();
+    let n = 16;
+    let mut straight = stepper(&config);
+    let mut reference = straight.state_from(init.clone());
+    straight.run(&mut reference, n, &mut []).unwrap();
+    // the run is not trivial: the tissue deforms and the potential moves
+    let max_u = reference
+        .displacement
+        .iter()
+        .fold(0.0f64, |m, u| m.max(u.abs()));
+    assert!(max_u > 1e-3, "max |u| = {max_u}");
+    assert_ne!(bits(reference.tissue.v()), bits(init.v()));
+
+    let dir = fresh_dir("stepper");
+    let path = dir.join("half.chk");
+    let mut first = stepper(&config);
+    let mut state = first.state_from(init.clone());
+    first.run(&mut state, n / 2, &mut []).unwrap();
+    let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
+    state.to_checkpoint(meta).write(&path).unwrap();
+    drop(first);
+
+    let mut second = stepper(&config);
+    let mut resumed = study::read_coupled_state(
+        &path,
+        second.grid(),
+        &second.mechanics_grid().clone(),
+        second.ionic(),
+    )
+    .unwrap();
+    assert_bitwise_equal(&resumed, &state);
+    second.resume(&resumed).unwrap();
+    // the resumed stepper holds the deformation of the interval that made the state
+    let mut halfway = stepper(&config);
+    let mut check = halfway.state_from(init.clone());
+    halfway.run(&mut check, n / 2, &mut []).unwrap();
+    assert_eq!(
+        bits(second.deformation().jacobian()),
+        bits(halfway.deformation().jacobian())
+    );
+    second.run(&mut resumed, n, &mut []).unwrap();
+    assert_bitwise_equal(&resumed, &reference);
+    assert_eq!(
+        bits(second.deformation().fibre_invariant()),
+        bits(straight.deformation().fibre_invariant())
+    );
+}
+
+#[test]
+fn a_state_that_does_not_fit_is_refused() {
+    let config = small_config();
+    let (_, init) = init_dir();
+    let mut s = stepper(&config);
+    let mut state = s.state_from(init.clone());
+    state.displacement.pop();
+    assert!(matches!(
+        s.resume(&state),
+        Err(cardiomech::Error::ShapeMismatch {
+            what: "displacement",
+            ..
+        })
+    ));
+    // a checkpoint of another grid
+    let dir = fresh_dir("misfit");
+    let path = dir.join("other.chk");
+    let state = s.state_from(init.clone());
+    let other = Grid::try_new(40, 40, 1.0, [0.0, 0.0]).unwrap();
+    state
+        .to_checkpoint(Metadata::new("m", other, 0.0, 0))
+        .write(&path)
+        .unwrap();
+    let err = study::read_coupled_state(&path, s.grid(), s.mechanics_grid(), s.ionic())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("expected Grid"), "{err}");
+}
+
+// ------------------------------------------------------------- cardiomech run
+
+/// `cardiomech run` with the configuration file `config_file`, into `out`.
+fn run_command(config_file: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cardiomech"));
+    c.arg("run")
+        .arg("--config")
+        .arg(config_file)
+        .arg("--out")
+        .arg(out)
+        .arg("--init")
+        .arg(&init_dir().0)
+        .args(extra);
+    c
+}
+
+fn write_config(dir: &Path, t_end: f64, gs: f64) -> PathBuf {
+    let mut config = small_config();
+    config.coupling.t_end = t_end;
+    config.coupling.gs = gs;
+    let file = dir.join("small.toml");
+    std::fs::write(&file, config.to_toml()).unwrap();
+    file
+}
+
+fn succeed(c: &mut Command) -> Output {
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Every output file but the checkpoint, with `summary.json` minus its wall times.
+fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name == RUN_CHECKPOINT || name.ends_with(".tmp") {
+            continue;
+        }
+        let mut bytes = std::fs::read(&path).unwrap();
+        if name == "summary.json" {
+            let mut summary: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            let map = summary.as_object_mut().unwrap();
+            assert!(map.remove("timings").is_some() && map.remove("seconds").is_some());
+            bytes = serde_json::to_vec(&summary).unwrap();
+        }
+        files.insert(name, bytes);
+    }
+    files
+}
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    let (a, b) = (outputs(a), outputs(b));
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "file names"
+    );
+    for (name, bytes) in &a {
+        assert!(bytes == &b[name], "{name} differs");
+    }
+    for name in [
+        "cmax.csv",
+        "probes.csv",
+        "summary.json",
+        "cmax.png",
+        "v_peak_1.png",
+        "fields_end.vts",
+    ] {
+        assert!(a.contains_key(name), "{name} missing");
+    }
+}
+
+#[test]
+fn a_sigkilled_run_resumes_to_the_files_of_an_uninterrupted_run() {
+    let dir = fresh_dir("sigkill");
+    // Gs = 0: Cmax has peaks (near t = 45 and 90) before the kill, so their maps must
+    // come back from the checkpoint for v_peak_*.png
+    let config_file = write_config(&dir, 300.0, 0.0);
+    let (reference, killed) = (dir.join("reference"), dir.join("killed"));
+    succeed(&mut run_command(&config_file, &reference, &[]));
+
+    let checkpoint = killed.join(RUN_CHECKPOINT);
+    let mut child = run_command(&config_file, &killed, &[]).spawn().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let intervals_done = || Checkpoint::read(&checkpoint).map_or(0, |c| c.meta.step);
+    while intervals_done() < 150 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = intervals_done();
+    assert!(
+        (150..300).contains(&done) && !killed.join("summary.json").exists(),
+        "the run was not interrupted after 150 intervals ({done} intervals)"
+    );
+
+    let resumed = succeed(&mut run_command(&config_file, &killed, &[]));
+    let message = stderr(&resumed);
+    assert!(
+        message.contains(&format!("resuming from {}", checkpoint.display()))
+            && message.contains(&format!("({done} mechanics intervals done)")),
+        "{message}"
+    );
+    assert_same_outputs(&killed, &reference);
+
+    // a finished run resumes from its last checkpoint (here the end) to the same files
+    let again = succeed(&mut run_command(&config_file, &killed, &[]));
+    assert!(
+        stderr(&again).contains("(300 mechanics intervals done)"),
+        "{}",
+        stderr(&again)
+    );
+    assert_same_outputs(&killed, &reference);
+}
+
+#[test]
+fn unusable_checkpoints_are_not_used_and_the_run_says_why() {
+    let dir = fresh_dir("unusable");
+    let out = dir.join("run");
+    let checkpoint = out.join(RUN_CHECKPOINT);
+    let config_file = write_config(&dir, 10.0, 0.3);
+    let first = succeed(&mut run_command(&config_file, &out, &[]));
+    assert_eq!(stderr(&first), "", "nothing to resume from");
+    assert_eq!(Checkpoint::read(&checkpoint).unwrap().meta.step, 10);
+
+    let config_file = write_config(&dir, 12.0, 0.3);
+    let other = succeed(&mut run_command(&config_file, &out, &[]));
+    assert!(
+        stderr(&other).contains("another configuration; starting over"),
+        "{}",
+        stderr(&other)
+    );
+
+    let mut bytes = std::fs::read(&checkpoint).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 1;
+    std::fs::write(&checkpoint, bytes).unwrap();
+    let corrupt = succeed(&mut run_command(&config_file, &out, &[]));
+    assert!(
+        stderr(&corrupt).contains("checksum mismatch")
+            && stderr(&corrupt).contains("starting over"),
+        "{}",
+        stderr(&corrupt)
+    );
+
+    let fresh = succeed(&mut run_command(&config_file, &out, &["--fresh"]));
+    assert!(
+        stderr(&fresh).contains("a fresh start was asked for; starting over"),
+        "{}",
+        stderr(&fresh)
+    );
+
+    // the same configuration from another initial condition (library call)
+    let mut config = small_config();
+    config.coupling.t_end = 12.0;
+    let mut init = init_dir().1.clone();
+    init.v_mut()[0] += 1e-9;
+    let mut origin = None;
+    study::run_case(&config, init, &out, Restart::Resume, &mut |event| {
+        if let RunEvent::Started { origin: o, .. } = event {
+            origin = Some(o.clone());
+        }
+    })
+    .unwrap();
+    assert_eq!(
+        origin,
+        Some(Origin::Discarded(
+            "it was written from another initial condition".into()
+        ))
+    );
+}
