@@ -653,7 +653,35 @@ pub struct SimulateOptions<'a> {
 }
 
 /// The paper's coupled stepper as a [`Config`] builds it.
-type PaperStepper = CoupledStepper<AlievPanfilov, PaperMaterial, LinearActivation>;
+pub type PaperStepper = CoupledStepper<AlievPanfilov, PaperMaterial, LinearActivation>;
+
+/// The coupled stepper of `config`: Aliev–Panfilov on `[electrics]`, the paper's
+/// material of `[mechanics]`, `gamma = -beta v` and the SAC of `[coupling]`.
+///
+/// # Errors
+/// As [`CoupledStepper::try_new`]; invalid moduli or SAC parameters.
+pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
+    let cfg = &config.coupling;
+    let setup = CoupledSetup {
+        grid: config.electrics.grid,
+        spacing: config.mechanics.spacing,
+        conductivity: cfg.conductivity,
+        fibre: Vec2::new(cfg.fibre[0], cfg.fibre[1]),
+        stepping: Stepping {
+            dt: config.electrics.dt,
+            mechanics_interval: cfg.mechanics_interval,
+            scheme: config.electrics.scheme,
+        },
+        newton: config.mechanics.newton_options(),
+    };
+    CoupledStepper::try_new(
+        &setup,
+        config.electrics.model,
+        config.mechanics.material()?,
+        LinearActivation { beta: cfg.beta },
+        StretchActivatedCurrent::try_new(cfg.gs, cfg.sac)?,
+    )
+}
 
 /// A finished coupled case: the stepper, the final state, the recorded series and the
 /// summary, before anything is written (see [`simulate`]).
@@ -698,26 +726,7 @@ struct Case<'a> {
 impl<'a> Case<'a> {
     fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
         let start = Instant::now();
-        let cfg = &config.coupling;
-        let setup = CoupledSetup {
-            grid: config.electrics.grid,
-            spacing: config.mechanics.spacing,
-            conductivity: cfg.conductivity,
-            fibre: Vec2::new(cfg.fibre[0], cfg.fibre[1]),
-            stepping: Stepping {
-                dt: config.electrics.dt,
-                mechanics_interval: cfg.mechanics_interval,
-                scheme: config.electrics.scheme,
-            },
-            newton: config.mechanics.newton_options(),
-        };
-        let stepper = CoupledStepper::try_new(
-            &setup,
-            config.electrics.model,
-            config.mechanics.material()?,
-            LinearActivation { beta: cfg.beta },
-            StretchActivatedCurrent::try_new(cfg.gs, cfg.sac)?,
-        )?;
+        let stepper = paper_stepper(config)?;
         let init_fingerprint = serde_json::json!({
             "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),
             "states": format!("{:016x}", io::checkpoint::fingerprint(init.states())),
@@ -725,7 +734,7 @@ impl<'a> Case<'a> {
         let mut init = init;
         init.set_t(0.0);
         let state = stepper.state_from(init);
-        let intervals = (cfg.t_end / setup.stepping.mechanics_dt()).round() as u64;
+        let intervals = (config.coupling.t_end / stepper.stepping().mechanics_dt()).round() as u64;
         let recorder = Recorder::new(config, state.tissue.v(), intervals, peak_frames)?;
         Ok(Self {
             config,

@@ -13,15 +13,11 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use cardiomech::constitutive::Vec2;
-use cardiomech::coupled::{
-    CoupledSetup, CoupledState, CoupledStepper, Stepping, StretchActivatedCurrent,
-};
+use cardiomech::coupled::CoupledState;
 use cardiomech::electrics::protocol::{BrokenWave, Protocol, Region, Segments};
 use cardiomech::electrics::TissueState;
 use cardiomech::io::{Checkpoint, Metadata};
-use cardiomech::kinematics::LinearActivation;
-use cardiomech::study::{self, Config, Origin, Restart, RunEvent, RUN_CHECKPOINT};
+use cardiomech::study::{self, Config, Origin, PaperStepper, Restart, RunEvent, RUN_CHECKPOINT};
 use cardiomech::Grid;
 
 /// A 40 x 40 tissue (h = 2) with the broken-wave protocol scaled to it.
@@ -73,35 +69,8 @@ fn init_dir() -> &'static (PathBuf, TissueState) {
 
 // ------------------------------------------------------------- the stepper
 
-type Stepper = CoupledStepper<
-    cardiomech::ionic::AlievPanfilov,
-    cardiomech::constitutive::PaperMaterial,
-    LinearActivation,
->;
-
-fn stepper(config: &Config) -> Stepper {
-    let setup = CoupledSetup {
-        grid: config.electrics.grid,
-        spacing: config.mechanics.spacing,
-        conductivity: config.coupling.conductivity,
-        fibre: Vec2::new(1.0, 0.0),
-        stepping: Stepping {
-            dt: config.electrics.dt,
-            mechanics_interval: config.coupling.mechanics_interval,
-            scheme: config.electrics.scheme,
-        },
-        newton: config.mechanics.newton_options(),
-    };
-    CoupledStepper::try_new(
-        &setup,
-        config.electrics.model,
-        config.mechanics.material().unwrap(),
-        LinearActivation {
-            beta: config.coupling.beta,
-        },
-        StretchActivatedCurrent::try_new(config.coupling.gs, config.coupling.sac).unwrap(),
-    )
-    .unwrap()
+fn stepper(config: &Config) -> PaperStepper {
+    study::paper_stepper(config).unwrap()
 }
 
 fn bits(x: &[f64]) -> Vec<u64> {

@@ -86,7 +86,7 @@ fn report_origin(bar: &indicatif::ProgressBar, checkpoint: &Path, origin: &Origi
     let message = match origin {
         Origin::Initial => return,
         Origin::Resumed { intervals, t } => format!(
-            "resuming from {} at t = {t} ({intervals} mechanics intervals done)",
+            "resuming from {} at t = {t:.2} ({intervals} mechanics intervals done)",
             checkpoint.display()
         ),
         Origin::Discarded(reason) => format!(
