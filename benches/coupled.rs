@@ -37,6 +37,8 @@ fn mechanics_interval(c: &mut Criterion) {
     let steps = config.coupling.mechanics_interval;
     let before = *coupled.timings();
 
+    // both run inside a rayon pool, as in the CLI: parallel loops fork from a worker
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("thread pool");
     let mut group = c.benchmark_group("mechanics_interval");
     group
         .sample_size(20)
@@ -45,7 +47,7 @@ fn mechanics_interval(c: &mut Criterion) {
         b.iter_batched(
             || state.clone(),
             |mut s| {
-                coupled.advance_interval(black_box(&mut s)).unwrap();
+                pool.install(|| coupled.advance_interval(black_box(&mut s)).unwrap());
                 s
             },
             BatchSize::LargeInput,
@@ -55,7 +57,7 @@ fn mechanics_interval(c: &mut Criterion) {
         b.iter_batched(
             || state.tissue.clone(),
             |mut s| {
-                rigid.run(black_box(&mut s), steps, &NoSource).unwrap();
+                pool.install(|| rigid.run(black_box(&mut s), steps, &NoSource).unwrap());
                 s
             },
             BatchSize::LargeInput,

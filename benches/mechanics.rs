@@ -17,8 +17,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
 const BETA: f64 = 0.2;
 const SIZES: [usize; 3] = [50, 100, 200];
-/// Spiral rotation between two mechanical steps (a period of ~12 time units).
-const STEP_PHASE: f64 = TAU / 12.0;
+/// Spiral rotation between two mechanics solves of a coupled run: one solve per time
+/// unit and a rotation period of about 35 (`init` measures 34.4, the coupled runs of
+/// `docs/results.md` 34.6–37).
+const STEP_PHASE: f64 = TAU / 35.0;
 
 fn grid(n: usize) -> Grid {
     Grid::try_new(n, n, 4.0, [-2.0 * n as f64, -2.0 * n as f64]).unwrap()
@@ -96,9 +98,13 @@ fn kernels(c: &mut Criterion) {
     group.finish();
 }
 
+/// Whole warm-started solves. Each runs inside a rayon pool (`install`), as in the CLI
+/// and the coupled stepper, so its parallel loops fork from a worker thread instead of
+/// waking the pool from outside at every loop.
 fn newton(c: &mut Criterion) {
     let mut group = c.benchmark_group("mechanics_newton");
     group.sample_size(20);
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     for n in SIZES {
         let g = grid(n);
         let maps = [gamma(&g, 0.0), gamma(&g, STEP_PHASE)];
@@ -112,8 +118,10 @@ fn newton(c: &mut Criterion) {
             group.bench_function(BenchmarkId::new(name, n), |b| {
                 b.iter(|| {
                     step += 1;
-                    mech.set_activation(&maps[step % 2]).unwrap();
-                    mech.solve().unwrap().iterations
+                    pool.install(|| {
+                        mech.set_activation(&maps[step % 2]).unwrap();
+                        mech.solve().unwrap().iterations
+                    })
                 })
             });
         }
