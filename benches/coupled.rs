@@ -38,7 +38,9 @@ fn mechanics_interval(c: &mut Criterion) {
     let before = *coupled.timings();
 
     // both run inside a rayon pool, as in the CLI: parallel loops fork from a worker
-    let pool = rayon::ThreadPoolBuilder::new().build().expect("thread pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .build()
+        .expect("thread pool");
     let mut group = c.benchmark_group("mechanics_interval");
     group
         .sample_size(20)

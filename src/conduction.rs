@@ -26,6 +26,8 @@ use crate::fd::{SymmetricTensor, TensorDiffusion};
 use crate::grid::Grid;
 use crate::transfer::Deformation;
 
+pub use crate::fibres::FibreField;
+
 /// The conductivity `D` of the spatial frame (length^2 / time).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
@@ -109,107 +111,6 @@ fn pull_back(f: &Mat2, d: &SymmetricTensor) -> SymmetricTensor {
         yy: quad(c, e, c, e) / jac,
         xy: quad(a, b, c, e) / jac,
     }
-}
-
-/// A unit fibre direction `n(X)` on a grid: uniform (the paper's `(1, 0)`, the default)
-/// or one vector per node.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FibreField {
-    directions: Directions,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-enum Directions {
-    Uniform(Vec2),
-    Nodal(Vec<Vec2>),
-}
-
-impl Default for FibreField {
-    /// Uniform fibres along X, `n = (1, 0)` (the paper).
-    fn default() -> Self {
-        Self {
-            directions: Directions::Uniform(Vec2::new(1.0, 0.0)),
-        }
-    }
-}
-
-impl FibreField {
-    /// Uniform fibres along `n` (normalised here).
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] if `n` is zero or not finite.
-    pub fn uniform(n: Vec2) -> Result<Self> {
-        Ok(Self {
-            directions: Directions::Uniform(unit(n)?),
-        })
-    }
-
-    /// Fibres at angle `theta(X, Y)` (radians, from the X axis) at every node of `grid`:
-    /// `n = (cos theta, sin theta)`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] if an angle is not finite.
-    pub fn from_angle(grid: &Grid, theta: impl Fn(f64, f64) -> f64) -> Result<Self> {
-        let angles = grid.sample(theta);
-        let directions = angles
-            .iter()
-            .map(|&t| unit(Vec2::new(t.cos(), t.sin())))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Self {
-            directions: Directions::Nodal(directions),
-        })
-    }
-
-    /// One direction per node (layout of [`crate::grid`]), normalised here.
-    ///
-    /// # Errors
-    /// [`Error::ShapeMismatch`] if there is not one direction per node of `grid`;
-    /// [`Error::InvalidParameter`] if one is zero or not finite.
-    pub fn from_nodal(grid: &Grid, directions: &[Vec2]) -> Result<Self> {
-        if directions.len() != grid.len() {
-            return Err(Error::ShapeMismatch {
-                what: "fibre field",
-                expected: format!("{} directions", grid.len()),
-                found: format!("{} directions", directions.len()),
-            });
-        }
-        let directions = directions.iter().map(|&n| unit(n)).collect::<Result<_>>()?;
-        Ok(Self {
-            directions: Directions::Nodal(directions),
-        })
-    }
-
-    /// The unit fibre direction at flat index `idx`.
-    #[inline]
-    pub fn at(&self, idx: usize) -> Vec2 {
-        match &self.directions {
-            Directions::Uniform(n) => *n,
-            Directions::Nodal(n) => n[idx],
-        }
-    }
-
-    /// Checks that the field can be used on `grid` (a nodal field must have one direction
-    /// per node).
-    ///
-    /// # Errors
-    /// [`Error::ShapeMismatch`] otherwise.
-    pub fn check_grid(&self, grid: &Grid) -> Result<()> {
-        match &self.directions {
-            Directions::Uniform(_) => Ok(()),
-            Directions::Nodal(n) if n.len() == grid.len() => Ok(()),
-            Directions::Nodal(n) => Err(Error::ShapeMismatch {
-                what: "fibre field",
-                expected: format!("{} directions", grid.len()),
-                found: format!("{} directions", n.len()),
-            }),
-        }
-    }
-}
-
-fn unit(n: Vec2) -> Result<Vec2> {
-    let norm = n.norm();
-    ensure_positive("fibre direction length", norm)?;
-    Ok(n / norm)
 }
 
 /// Fills a [`TensorDiffusion`] with `K = J F^-1 D F^-T` from a nodal [`Deformation`]

@@ -34,6 +34,7 @@ pub mod coupled;
 pub mod electrics;
 pub mod error;
 pub mod fd;
+pub mod fibres;
 pub mod grid;
 pub mod io;
 pub mod ionic;

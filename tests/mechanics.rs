@@ -419,3 +419,41 @@ fn matrix_free_tangent_is_the_derivative_of_the_residual() {
     asm.assemble_residual(&problem, &u).unwrap();
     assert_eq!(asm.residual(), &residual[..]);
 }
+
+/// A nodal fibre field equal to the uniform one everywhere gives the same deformation
+/// (the interpolation to the quadrature points preserves a constant unit field), and a
+/// nodal field on another grid is refused.
+#[test]
+fn nodal_fibres_on_the_mechanics_grid_match_the_uniform_field() {
+    let g = grid(16, 12);
+    let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.0);
+    let gamma: Vec<f64> = v.iter().map(|v| -0.2 * v).collect();
+    let n = Vec2::new(0.6, 0.8);
+    let run = |fibres: FibreField| {
+        let mut mech = QuasiStatic::try_new(
+            g,
+            PaperMaterial::paper(),
+            fibres,
+            options(LinearSolverKind::FftCg),
+        )
+        .unwrap();
+        mech.set_activation(&gamma).unwrap();
+        mech.solve().unwrap();
+        mech.displacement().to_vec()
+    };
+    let uniform = run(FibreField::uniform(n).unwrap());
+    let nodal = run(FibreField::from_nodal(&g, &vec![n; g.len()]).unwrap());
+    let scale = uniform.iter().fold(0.0_f64, |m, u| m.max(u.abs()));
+    assert!(scale > 1e-3);
+    let diff = uniform
+        .iter()
+        .zip(&nodal)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(diff <= 1e-10 * scale, "{diff:e}");
+    let other = grid(8, 6);
+    let wrong = FibreField::from_nodal(&other, &vec![n; other.len()]).unwrap();
+    assert!(matches!(
+        MechanicsProblem::try_new(g, PaperMaterial::paper(), wrong),
+        Err(Error::ShapeMismatch { .. })
+    ));
+}

@@ -33,7 +33,7 @@ use crate::grid::Grid;
 use crate::io::{Checkpoint, Metadata};
 use crate::ionic::{IonicModel, Scheme};
 use crate::kinematics::ActivationLaw;
-use crate::mechanics::{self, NewtonOptions, NewtonReport, QuasiStatic};
+use crate::mechanics::{NewtonOptions, NewtonReport, QuasiStatic};
 use crate::transfer::{Deformation, Transfer};
 
 /// Time stepping of the coupled problem: the `[coupling]` table of the configuration.
@@ -289,12 +289,7 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         let rigid = conduction.rigid_operator()?;
         let tissue =
             TissueStepper::try_new(ionic, rigid, setup.stepping.scheme, setup.stepping.dt)?;
-        let mechanics = QuasiStatic::try_new(
-            coarse,
-            energy,
-            mechanics::FibreField::Uniform(fibres.at(0)),
-            setup.newton,
-        )?;
+        let mechanics = QuasiStatic::try_new(coarse, energy, fibres.clone(), setup.newton)?;
         Ok(Self {
             tissue,
             mechanics,

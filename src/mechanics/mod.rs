@@ -32,10 +32,11 @@ pub mod synthetic;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::fibres::FibreField;
 pub use linear::LinearSolverKind;
 pub use newton::{NewtonOptions, NewtonReport, NewtonSolver};
 pub use output::{nodal_deformation_gradients, JacobianStats};
-pub use problem::{FibreField, MechanicsProblem};
+pub use problem::MechanicsProblem;
 
 use crate::constitutive::{Mat2, PaperMaterial, StrainEnergy};
 use crate::error::{Error, Result};

@@ -2,60 +2,21 @@
 
 use crate::constitutive::{MaterialPoint, StrainEnergy, Vec2};
 use crate::error::{Error, Result};
+use crate::fibres::FibreField;
 use crate::grid::{check_finite, Grid};
 use crate::kinematics::{active_deformation, ActivationLaw};
 
 use super::lattice::{Lattice, GAUSS_POINTS};
 
-/// The unit fibre direction `n(X)` of the reference configuration.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FibreField {
-    /// The same direction everywhere (the paper: `(1, 0)`).
-    Uniform(Vec2),
-    /// One direction per mechanics node (layout of [`crate::grid`]), interpolated
-    /// bilinearly to the quadrature points and renormalised.
-    Nodal(Vec<Vec2>),
-}
-
-impl FibreField {
-    /// The paper's fibres, `n = (1, 0)` everywhere.
-    pub fn paper() -> Self {
-        FibreField::Uniform(Vec2::new(1.0, 0.0))
-    }
-
-    /// Fibre direction at Gauss point `g` of element `e`.
-    fn at(&self, lattice: &Lattice, e: usize, g: usize) -> Vec2 {
-        match self {
-            FibreField::Uniform(n) => *n,
-            FibreField::Nodal(nodal) => {
-                let nodes = lattice.element_nodes(e);
-                let n: Vec2 = (0..4).map(|a| lattice.shape(g)[a] * nodal[nodes[a]]).sum();
-                n / n.norm()
-            }
-        }
-    }
-
-    fn validate(&self, grid: &Grid) -> Result<()> {
-        let unit = |n: &Vec2| n.iter().all(|c| c.is_finite()) && (n.norm() - 1.0).abs() < 1e-9;
-        match self {
-            FibreField::Uniform(n) if unit(n) => Ok(()),
-            FibreField::Nodal(nodal) if nodal.len() != grid.len() => Err(Error::ShapeMismatch {
-                what: "fibre field",
-                expected: format!("{} directions", grid.len()),
-                found: format!("{} directions", nodal.len()),
-            }),
-            FibreField::Nodal(nodal) => match nodal.iter().position(|n| !unit(n)) {
-                None => Ok(()),
-                Some(index) => Err(Error::NonFinite {
-                    what: "fibre field (not a unit vector)",
-                    index,
-                }),
-            },
-            FibreField::Uniform(_) => Err(Error::InvalidParameter {
-                name: "fibre",
-                value: f64::NAN,
-                reason: "must be a finite unit vector",
-            }),
+/// Fibre direction at Gauss point `g` of element `e`: the uniform direction, or the
+/// nodal directions interpolated bilinearly and renormalised.
+fn fibre_at(fibres: &FibreField, lattice: &Lattice, e: usize, g: usize) -> Vec2 {
+    match fibres.nodal() {
+        None => fibres.at(0),
+        Some(nodal) => {
+            let nodes = lattice.element_nodes(e);
+            let n: Vec2 = (0..4).map(|a| lattice.shape(g)[a] * nodal[nodes[a]]).sum();
+            n / n.norm()
         }
     }
 }
@@ -79,10 +40,9 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
     /// A passive problem (`gamma = 0`) for `energy` with fibres `fibres` on `grid`.
     ///
     /// # Errors
-    /// [`Error::ShapeMismatch`] / [`Error::NonFinite`] / [`Error::InvalidParameter`] if
-    /// the fibre field does not have one finite unit vector per node.
+    /// [`Error::ShapeMismatch`] if a nodal fibre field is not on `grid`.
     pub fn try_new(grid: Grid, energy: E, fibres: FibreField) -> Result<Self> {
-        fibres.validate(&grid)?;
+        fibres.check_grid(&grid)?;
         let lattice = Lattice::new(grid);
         let mut problem = Self {
             points: Vec::with_capacity(lattice.n_elements()),
@@ -163,7 +123,7 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
         self.points.clear();
         self.points.extend((0..lattice.n_elements()).map(|e| {
             std::array::from_fn(|g| {
-                let n = fibres.at(lattice, e, g);
+                let n = fibre_at(fibres, lattice, e, g);
                 MaterialPoint {
                     fo: active_deformation(lattice.interpolate(gamma, e, g), &n),
                     fibre: n,
