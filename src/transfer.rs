@@ -24,10 +24,10 @@
 
 use rayon::prelude::*;
 
-use crate::conduction::FibreField;
 use crate::constitutive::Mat2;
 use crate::error::{Error, Result};
 use crate::fd::gradient;
+use crate::fibres::FibreField;
 use crate::grid::Grid;
 
 /// How a fine nodal field is restricted to the coarse nodes.

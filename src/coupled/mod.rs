@@ -24,11 +24,12 @@ use serde::{Deserialize, Serialize};
 
 pub use sac::{SacForm, SacSource, StretchActivatedCurrent};
 
-use crate::conduction::{Conductivity, DeformedConduction, FibreField};
+use crate::conduction::{Conductivity, DeformedConduction};
 use crate::constitutive::{StrainEnergy, Vec2};
 use crate::electrics::tissue::{TissueState, TissueStepper};
 use crate::error::{Error, Result};
 use crate::fd::TensorDiffusion;
+use crate::fibres::FibreField;
 use crate::grid::Grid;
 use crate::io::{Checkpoint, Metadata};
 use crate::ionic::{IonicModel, Scheme};
