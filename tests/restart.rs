@@ -7,6 +7,8 @@
 //! The tissue is 40 x 40 (h = 2, mechanics 10 x 10) from a short broken-wave pre-run,
 //! so an interval costs a few milliseconds.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -14,33 +16,14 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use cardiomech::coupled::CoupledState;
-use cardiomech::electrics::protocol::{BrokenWave, Protocol, Region, Segments};
 use cardiomech::electrics::TissueState;
 use cardiomech::io::{Checkpoint, Metadata};
 use cardiomech::study::{self, Config, Origin, PaperStepper, Restart, RunEvent, RUN_CHECKPOINT};
 use cardiomech::Grid;
 
-/// A 40 x 40 tissue (h = 2) with the broken-wave protocol scaled to it.
+/// The shared small tissue with this file's coupling settings.
 fn small_config() -> Config {
-    let mut config = Config::default();
-    config.electrics.grid = Grid::try_new(40, 40, 2.0, [-40.0, -40.0]).unwrap();
-    config.electrics.t_end = 60.0;
-    config.electrics.protocol = Protocol::BrokenWave(BrokenWave {
-        segments: Segments {
-            excited: Region {
-                x: [-16.0, 16.0],
-                y: [0.0, 4.0],
-            },
-            refractory: Region {
-                x: [-16.0, 16.0],
-                y: [-2.0, 1.0],
-            },
-            w_r: 1.0,
-        },
-        break_time: 30.0,
-        keep_x: [-16.0, 16.0],
-        keep_y_min: 2.0,
-    });
+    let mut config = common::small_config();
     config.coupling.beta = 0.2;
     config.coupling.gs = 0.3;
     config.output.checkpoint_every = 10;

@@ -7,18 +7,19 @@
 //! bit) as one uninterrupted sweep. The grid is 40 x 40 (h = 2) with a short pre-run
 //! and coupled runs of 40 time units, so a point costs a fraction of a second.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use cardiomech::electrics::protocol::{BrokenWave, Protocol, Region, Segments};
 use cardiomech::study::Config;
 use cardiomech::sweep::{
     self, store, ParamRange, PointState, RecomputeReason, Shard, Sweep, SweepEvent, SweepOptions,
     SweepPlan, MAX_RANGE_LEN,
 };
-use cardiomech::{Error, Grid};
+use cardiomech::Error;
 
 // ---------------------------------------------------------------- ranges and shards
 
@@ -128,27 +129,9 @@ fn shards_parse_and_partition_the_points() {
 
 // ---------------------------------------------------------------- sweeps
 
-/// A 40 x 40 tissue (h = 2) with the broken-wave protocol scaled to it.
+/// The shared small tissue with this file's coupling settings.
 fn small_config() -> Config {
-    let mut config = Config::default();
-    config.electrics.grid = Grid::try_new(40, 40, 2.0, [-40.0, -40.0]).unwrap();
-    config.electrics.t_end = 60.0;
-    config.electrics.protocol = Protocol::BrokenWave(BrokenWave {
-        segments: Segments {
-            excited: Region {
-                x: [-16.0, 16.0],
-                y: [0.0, 4.0],
-            },
-            refractory: Region {
-                x: [-16.0, 16.0],
-                y: [-2.0, 1.0],
-            },
-            w_r: 1.0,
-        },
-        break_time: 30.0,
-        keep_x: [-16.0, 16.0],
-        keep_y_min: 2.0,
-    });
+    let mut config = common::small_config();
     config.coupling.t_end = 40.0;
     config
 }
