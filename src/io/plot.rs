@@ -160,13 +160,7 @@ pub fn line_plot(path: impl AsRef<Path>, series: &[Series], style: &LinePlotStyl
             draw_series(&mut chart, s, color(PALETTE[k % PALETTE.len()]))?;
         }
         if legend {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(text(TICK_FONT))
-                .draw()?;
+            draw_legend(&mut chart)?;
         }
         Ok(())
     })
@@ -314,15 +308,20 @@ pub fn deformed_grid(
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(text(TICK_FONT))
-            .draw()?;
-        Ok(())
+        draw_legend(&mut chart)
     })
+}
+
+/// The legend of every plot: upper right, on a translucent white box with a black border.
+fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Drawn {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(text(TICK_FONT))
+        .draw()?;
+    Ok(())
 }
 
 /// Axis ranges around a point cloud with the same scale on both axes.
