@@ -5,7 +5,7 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
@@ -260,32 +260,9 @@ pub struct RunSummary {
     /// Mechanics intervals run.
     pub intervals: u64,
     /// Wall time per part (seconds).
-    #[serde(deserialize_with = "timings_from_seconds")]
     pub timings: crate::coupled::Timings,
     /// Total wall time (seconds).
     pub seconds: f64,
-}
-
-/// Reads [`crate::coupled::Timings`] back from the seconds it is serialised as.
-fn timings_from_seconds<'de, D: serde::Deserializer<'de>>(
-    deserializer: D,
-) -> std::result::Result<crate::coupled::Timings, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Seconds {
-        electrics: f64,
-        mechanics: f64,
-        transfer: f64,
-        analysis: f64,
-    }
-    let s = Seconds::deserialize(deserializer)?;
-    let duration = |x: f64| Duration::try_from_secs_f64(x).map_err(serde::de::Error::custom);
-    Ok(crate::coupled::Timings {
-        electrics: duration(s.electrics)?,
-        mechanics: duration(s.mechanics)?,
-        transfer: duration(s.transfer)?,
-        analysis: duration(s.analysis)?,
-    })
 }
 
 /// Records the run statistics and the probes, and keeps the frames at local maxima of

@@ -136,7 +136,8 @@ impl CoupledState {
 }
 
 /// Wall time spent in each part of a coupled run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Timings {
     /// Electrical steps.
     #[serde(with = "seconds")]
@@ -188,11 +189,17 @@ impl Timings {
     }
 }
 
+/// A [`Duration`] as a number of seconds in serialised files.
 mod seconds {
+    use serde::Deserialize;
     use std::time::Duration;
 
     pub fn serialize<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_f64(d.as_secs_f64())
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+        Duration::try_from_secs_f64(f64::deserialize(d)?).map_err(serde::de::Error::custom)
     }
 }
 
