@@ -5,7 +5,8 @@
 //!   Pinning removes the two translations, so the matrix is symmetric positive definite
 //!   near a stable equilibrium; the symbolic analysis (AMD ordering, supernodal
 //!   structure) is done once per lattice, the numeric factorisation reuses its buffers.
-//! - [`LinearSolverKind::FftCg`]: conjugate gradients on the *unpinned* tangent in the
+//! - [`LinearSolverKind::FftCg`]: conjugate gradients on the *unpinned* tangent (the
+//!   matrix-free product [`Assembler::apply_tangent`], no sparse matrix) in the
 //!   zero-mean subspace, preconditioned by the FFT-diagonalised reference operator
 //!   ([`super::spectral`]). The residual and every preconditioned vector have zero mean,
 //!   so CG stays in the subspace where the tangent is definite. If CG breaks down
