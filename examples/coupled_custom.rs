@@ -25,6 +25,7 @@ use cardiomech::coupled::{
     CoupledSetup, CoupledStepper, Observer, SacForm, Sample, Stepping, StretchActivatedCurrent,
 };
 use cardiomech::electrics::TissueState;
+use cardiomech::fibres::FibreField;
 use cardiomech::ionic::{IonicModel, Scheme};
 use cardiomech::kinematics::LinearActivation;
 use cardiomech::mechanics::NewtonOptions;
@@ -123,7 +124,7 @@ fn main() -> Result<()> {
         grid,
         spacing: 4,
         conductivity: Conductivity::default(),
-        fibre: Vec2::new(1.0, 0.0),
+        fibres: FibreField::uniform(Vec2::new(1.0, 0.0))?,
         stepping: Stepping {
             dt: 0.05,
             mechanics_interval: 20,

@@ -20,6 +20,7 @@ use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDet
 use crate::electrics::protocol::Prerun;
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
+use crate::fibres::FibreField;
 use crate::grid::Grid;
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
 use crate::ionic::{AlievPanfilov, IonicModel};
@@ -643,7 +644,7 @@ pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
         grid: config.electrics.grid,
         spacing: config.mechanics.spacing,
         conductivity: cfg.conductivity,
-        fibre: Vec2::new(cfg.fibre[0], cfg.fibre[1]),
+        fibres: FibreField::uniform(Vec2::new(cfg.fibre[0], cfg.fibre[1]))?,
         stepping: Stepping {
             dt: config.electrics.dt,
             mechanics_interval: cfg.mechanics_interval,

@@ -249,8 +249,10 @@ pub struct CoupledSetup {
     pub spacing: usize,
     /// Conductivity model (fixed `D` or following the fibres).
     pub conductivity: Conductivity,
-    /// Fibre direction (uniform; the paper: `(1, 0)`).
-    pub fibre: Vec2,
+    /// Fibre field on the electrical grid: uniform (the paper: `(1, 0)`) or one
+    /// direction per electrical node; the mechanics grid takes the directions at its
+    /// own nodes (every `spacing`-th electrical node).
+    pub fibres: FibreField,
     /// Time stepping.
     pub stepping: Stepping,
     /// Newton options of the mechanics.
@@ -292,12 +294,24 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         let grid = setup.grid;
         let transfer = Transfer::with_defaults(grid, setup.spacing)?;
         let coarse = *transfer.coarse();
-        let fibres = FibreField::uniform(setup.fibre)?;
+        let fibres = setup.fibres.clone();
         let mut conduction = DeformedConduction::try_new(grid, setup.conductivity, fibres.clone())?;
+        let mechanics_fibres = match fibres.nodal() {
+            None => fibres.clone(),
+            Some(nodal) => {
+                let at_coarse: Vec<Vec2> = (0..coarse.len())
+                    .map(|p| {
+                        let (i, j) = coarse.ij(p);
+                        nodal[grid.idx(i * setup.spacing, j * setup.spacing)]
+                    })
+                    .collect();
+                FibreField::from_nodal(&coarse, &at_coarse)?
+            }
+        };
         let rigid = conduction.rigid_operator()?;
         let tissue =
             TissueStepper::try_new(ionic, rigid, setup.stepping.scheme, setup.stepping.dt)?;
-        let mechanics = QuasiStatic::try_new(coarse, energy, fibres.clone(), setup.newton)?;
+        let mechanics = QuasiStatic::try_new(coarse, energy, mechanics_fibres, setup.newton)?;
         Ok(Self {
             tissue,
             mechanics,
