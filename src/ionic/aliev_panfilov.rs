@@ -338,41 +338,23 @@ impl Coefficients {
     }
 }
 
-/// Semi-implicit step over a batch (`w` updated in place). Compiled for AVX-512,
-/// AVX2+FMA and NEON with runtime dispatch; the loop is autovectorised.
+/// One cell update `(v, w, source) -> (v_new, w_new)` applied over a batch (`w`
+/// updated in place). Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch;
+/// `cell` is inlined into each version and the loop autovectorised.
 #[multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn semi_implicit_batch(
-    c: &Coefficients,
+fn batch<F: Fn(f64, f64, f64) -> (f64, f64)>(
+    cell: F,
     v: &[f64],
     source: &[f64],
     w: &mut [f64],
     v_new: &mut [f64],
 ) {
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
-        (*vn, *wc) = c.semi_implicit(vc, *wc, s);
-    }
-}
-
-/// Forward-Euler step over a batch (`w` updated in place), dispatched like
-/// [`semi_implicit_batch`].
-#[multiversion(targets(
-    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
-    "x86_64+avx2+fma",
-    "aarch64+neon"
-))]
-fn explicit_euler_batch(
-    c: &Coefficients,
-    v: &[f64],
-    source: &[f64],
-    w: &mut [f64],
-    v_new: &mut [f64],
-) {
-    for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
-        (*vn, *wc) = c.explicit_euler(vc, *wc, s);
+        (*vn, *wc) = cell(vc, *wc, s);
     }
 }
 
@@ -424,8 +406,16 @@ impl IonicModel for AlievPanfilov {
     ) {
         let c = Coefficients::new(self, dt);
         match scheme {
-            Scheme::SemiImplicit => semi_implicit_batch(&c, v, source, states, v_new),
-            Scheme::ExplicitEuler => explicit_euler_batch(&c, v, source, states, v_new),
+            Scheme::SemiImplicit => {
+                batch(|v, w, s| c.semi_implicit(v, w, s), v, source, states, v_new)
+            }
+            Scheme::ExplicitEuler => batch(
+                |v, w, s| c.explicit_euler(v, w, s),
+                v,
+                source,
+                states,
+                v_new,
+            ),
         }
     }
 }
