@@ -62,6 +62,25 @@ pub struct Coupling {
     pub conductivity: Conductivity,
     /// Uniform fibre direction (paper: `[1, 0]`).
     pub fibre: [f64; 2],
+    /// End the run early once the activity has stayed extinct (relative amplitude
+    /// below `[analysis.thresholds] vanish_amplitude`) for this long (time units;
+    /// default 50, about 1.5 rotation periods; `inf`: always run to `t_end`). The
+    /// indicators do not change (see `docs/analysis.md`, "Ending a run early").
+    pub stop_after_extinction: f64,
+}
+
+impl Coupling {
+    fn validate(&self) -> Result<()> {
+        crate::error::ensure_positive("t_end", self.t_end)?;
+        if self.stop_after_extinction.is_nan() || self.stop_after_extinction < 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "stop_after_extinction",
+                value: self.stop_after_extinction,
+                reason: "must be >= 0 (inf: never stop early)",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for Coupling {
@@ -74,6 +93,7 @@ impl Default for Coupling {
             t_end: 600.0,
             conductivity: Conductivity::default(),
             fibre: [1.0, 0.0],
+            stop_after_extinction: 50.0,
         }
     }
 }
@@ -260,6 +280,11 @@ pub struct RunSummary {
     pub newton_iterations_mean: f64,
     /// Mechanics intervals run.
     pub intervals: u64,
+    /// Whether the run ended before `t_end` because the activity had stayed extinct
+    /// for `[coupling] stop_after_extinction` (the `Cmax` series, the probes and the
+    /// `|J - 1|` and Newton statistics then end there too).
+    #[serde(default)]
+    pub stopped_early: bool,
     /// Wall time per part (seconds).
     pub timings: crate::coupled::Timings,
     /// Total wall time (seconds).
@@ -273,6 +298,8 @@ struct Recorder {
     /// `Cmax` of every sample of `trace` (for the prominence of candidate peaks).
     cmax: Vec<f64>,
     min_prominence: f64,
+    /// `[coupling] stop_after_extinction`.
+    stop_after_extinction: f64,
     probes: Vec<usize>,
     probe_rows: Vec<Vec<f64>>,
     max_j: f64,
@@ -337,6 +364,7 @@ impl Recorder {
             trace,
             cmax,
             min_prominence: config.analysis.thresholds.prominence,
+            stop_after_extinction: config.coupling.stop_after_extinction,
             probes: config
                 .output
                 .probes
@@ -374,6 +402,15 @@ impl Recorder {
         }
         self.previous_map.clear();
         self.previous_map.extend_from_slice(v);
+    }
+
+    /// Whether the activity has stayed extinct for `[coupling] stop_after_extinction`
+    /// (decided from the recorded series alone, so a resumed run stops where an
+    /// uninterrupted one does).
+    fn extinct_long_enough(&self) -> bool {
+        self.trace
+            .extinct_for()
+            .is_some_and(|d| d >= self.stop_after_extinction)
     }
 
     /// The candidate peak frames: time, `Cmax`, map.
@@ -704,6 +741,7 @@ struct Case<'a> {
 impl<'a> Case<'a> {
     fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
         let start = Instant::now();
+        config.coupling.validate()?;
         let stepper = paper_stepper(config)?;
         let init_fingerprint = serde_json::json!({
             "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),
@@ -790,7 +828,7 @@ impl<'a> Case<'a> {
             total: self.intervals,
             progress,
         };
-        self.stepper.run(
+        let stopped_early = self.stepper.run(
             &mut self.state,
             self.intervals,
             &mut [&mut checkpoints, &mut reporter],
@@ -808,6 +846,7 @@ impl<'a> Case<'a> {
             mean_abs_j_minus_1: recorder.mean_j_sum / count,
             newton_iterations_mean: recorder.newton_sum / count,
             intervals: self.state.intervals,
+            stopped_early,
             timings,
             seconds: self.start.elapsed().as_secs_f64(),
         };
@@ -917,6 +956,10 @@ impl Observer for CheckpointObserver<'_> {
         self.recorder
             .save(state.to_checkpoint(self.meta.clone()), &timings)
             .write(path)
+    }
+
+    fn wants_stop(&self) -> bool {
+        self.recorder.extinct_long_enough()
     }
 }
 

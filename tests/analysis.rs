@@ -2,7 +2,8 @@
 //! on synthetic `Cmax(t)` series whose answers are known by construction.
 
 use cardiomech::analysis::{
-    Classification, Correlation, Correlator, Indicators, Thresholds, UnstableKind,
+    AnalysisConfig, Classification, CmaxTrace, Correlation, Correlator, Indicators, Thresholds,
+    UnstableKind,
 };
 use cardiomech::Grid;
 use std::f64::consts::PI;
@@ -449,6 +450,30 @@ fn extinction_within_the_window_is_vanishing() {
     let revived = indicators(&c, &dip);
     assert_eq!(revived.vanish_time, None);
     assert_eq!(revived.classification, Classification::Stable);
+}
+
+#[test]
+fn extinct_for_measures_the_trailing_extinct_stretch_as_the_indicators_define_it() {
+    let grid = Grid::try_new(8, 6, 1.0, [0.0; 2]).unwrap();
+    let reference = Rng(3).field(grid.len());
+    let mut trace = CmaxTrace::try_new(&grid, &reference, &AnalysisConfig::default()).unwrap();
+    assert_eq!(trace.extinct_for(), None);
+    // relative amplitudes 1, 0.05, 0.05, 1 (revival), 0.05, 0.05, 0.05 at t = 0, 2, 4, ...
+    for (k, scale) in [1.0, 0.05, 0.05, 1.0, 0.05, 0.05, 0.05]
+        .into_iter()
+        .enumerate()
+    {
+        let frame: Vec<f64> = reference.iter().map(|x| x * scale).collect();
+        trace.record(2.0 * k as f64, &frame).unwrap();
+        let expected = match k {
+            1 | 2 => Some(2.0 * (k as f64 - 1.0)),
+            4..=6 => Some(2.0 * (k as f64 - 4.0)),
+            _ => None,
+        };
+        assert_eq!(trace.extinct_for(), expected, "sample {k}");
+    }
+    // the extinct stretch starts at the vanish time of the indicators
+    assert_eq!(trace.indicators().unwrap().vanish_time, Some(8.0));
 }
 
 #[test]

@@ -142,6 +142,22 @@ impl CmaxTrace {
         &self.samples
     }
 
+    /// How long the activity has been extinct at the last sample: the time from the
+    /// first sample of the trailing run of samples whose relative amplitude is below
+    /// [`Thresholds::vanish_amplitude`] to the last sample; `None` if the last sample
+    /// is above it (or nothing is recorded). The first sample of that run is the
+    /// `vanish_time` the indicators would report if the series ended now.
+    pub fn extinct_for(&self) -> Option<f64> {
+        let last = self.samples.last()?;
+        let threshold = self.thresholds.vanish_amplitude;
+        let first_dead = self
+            .samples
+            .iter()
+            .rposition(|s| s.relative_amplitude >= threshold)
+            .map_or(0, |alive| alive + 1);
+        self.samples.get(first_dead).map(|s| last.t - s.t)
+    }
+
     /// The correlator (for the definition in use and the grid).
     pub fn correlator(&self) -> &Correlator {
         &self.correlator

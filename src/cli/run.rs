@@ -65,6 +65,14 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     })?;
     bar.finish_and_clear();
     let ind = &summary.analysis.indicators;
+    if summary.stopped_early {
+        println!(
+            "run: the activity died out at t = {}; stopped at t = {} ([coupling] stop_after_extinction = {})",
+            ind.vanish_time.unwrap_or(f64::NAN),
+            summary.intervals as f64 * config.electrics.dt * config.coupling.mechanics_interval as f64,
+            config.coupling.stop_after_extinction
+        );
+    }
     println!(
         "run: beta = {}, Gs = {}: {} (cycles {}, mean period {}, trend {}, max|J-1| {:.4}, mean|J-1| {:.4}, {:.1} s) -> {}",
         summary.beta,

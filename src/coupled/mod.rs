@@ -238,6 +238,13 @@ pub trait Observer {
     /// # Errors
     /// An error stops the run and is returned by [`CoupledStepper::run`].
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()>;
+
+    /// Whether the rest of the run is not needed, from what the observer has seen so
+    /// far (e.g. the activity has died out). [`CoupledStepper::run`] asks before every
+    /// interval and ends the run early if any observer says so. Default: never.
+    fn wants_stop(&self) -> bool {
+        false
+    }
 }
 
 /// The parts of a coupled problem that are not the swappable models.
@@ -493,7 +500,10 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
     }
 
     /// Advances until `state` has completed `intervals` mechanics intervals, calling
-    /// every observer after each one.
+    /// every observer after each one, or until an observer
+    /// [wants to stop](Observer::wants_stop) (checked before every interval, so a run
+    /// resumed from a state at which an observer stopped does not advance); returns
+    /// whether it ended early.
     ///
     /// # Errors
     /// The first error of a step or an observer.
@@ -502,8 +512,12 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         state: &mut CoupledState,
         intervals: u64,
         observers: &mut [&mut dyn Observer],
-    ) -> Result<()> {
+    ) -> Result<bool> {
+        let stop = |observers: &[&mut dyn Observer]| observers.iter().any(|o| o.wants_stop());
         while state.intervals < intervals {
+            if stop(observers) {
+                return Ok(true);
+            }
             let report = self.advance_interval(state)?;
             let start = Instant::now();
             let sample = Sample {
@@ -519,6 +533,6 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
             }
             self.timings.analysis += start.elapsed();
         }
-        Ok(())
+        Ok(false)
     }
 }

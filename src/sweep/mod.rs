@@ -446,6 +446,11 @@ impl Sweep {
             },
             &mut progress,
         )?;
+        // a run that ended early (extinct) skips the rest of its intervals
+        let skipped = self.intervals_per_point().saturating_sub(reported);
+        if skipped > 0 {
+            events(SweepEvent::Progress { intervals: skipped });
+        }
         let case = self.dir.join("cases").join(point.name());
         create_dir(&case)?;
         simulation.write_cmax(&case)?;
