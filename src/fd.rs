@@ -9,22 +9,32 @@
 //!   `F = I`) and [`TensorDiffusion`] (a spatially varying symmetric tensor, the
 //!   pulled-back conductivity `J F^-1 D F^-T` of paper eq. (29)).
 //!
+//!
+//! [`DiffusionOperator<T>`] and [`ConstantDiagonal<T>`] are generic over the float type
+//! `T: Real` of the fields (`f64` by default; `f32` for the single-precision rigid
+//! path); [`TensorDiffusion`], the gradient and the divergence are `f64` only.
+//!
 //! See `docs/discretisation.md` for the stencils and the proofs.
+
+use std::marker::PhantomData;
 
 use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
+use crate::real::Real;
 
 /// A linear operator `v -> Div(K Grad v)` on a periodic grid, applied one row at a time
-/// so that a stepper can fuse it with the reaction update and parallelise over rows.
-pub trait DiffusionOperator: Sync {
+/// so that a stepper can fuse it with the reaction update and parallelise over rows, on
+/// fields of the float type `T` (`f64` by default).
+pub trait DiffusionOperator<T: Real = f64>: Sync {
     /// The grid the operator acts on.
     fn grid(&self) -> &Grid;
 
     /// Writes `(Div K Grad v)(i, j)` for every `i` of row `j` into `out` (length `nx`).
     /// `v` is the whole field (layout of [`crate::grid`]).
-    fn apply_row(&self, v: &[f64], j: usize, out: &mut [f64]);
+    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]);
 
-    /// An upper bound on the spectral radius of the operator (Gershgorin), in 1/time.
+    /// An upper bound on the spectral radius of the operator (Gershgorin), in 1/time
+    /// (computed in `f64` whatever `T`).
     /// Explicit Euler on `dv/dt = L v` is stable for `dt <= 2 / spectral_radius_bound()`.
     fn spectral_radius_bound(&self) -> f64;
 
@@ -34,7 +44,7 @@ pub trait DiffusionOperator: Sync {
     }
 
     /// Applies the operator to the whole field (serial, row by row).
-    fn apply(&self, v: &[f64], out: &mut [f64]) {
+    fn apply(&self, v: &[T], out: &mut [T]) {
         let nx = self.grid().nx();
         for (j, row) in out.chunks_exact_mut(nx).enumerate() {
             self.apply_row(v, j, row);
@@ -47,23 +57,44 @@ pub trait DiffusionOperator: Sync {
 ///
 /// `L v_ij = dxx (v_{i+1,j} - 2 v_ij + v_{i-1,j}) / h^2 + dyy (v_{i,j+1} - 2 v_ij + v_{i,j-1}) / h^2`.
 ///
-/// This is the fast path of the rigid tissue (paper eq. (9) with `F = I`).
+/// This is the fast path of the rigid tissue (paper eq. (9) with `F = I`), applied to
+/// fields of `T` (`f64` by default); the conductivities are `f64` and the stencil
+/// weights are rounded to `T` once per row.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ConstantDiagonal {
+pub struct ConstantDiagonal<T: Real = f64> {
     grid: Grid,
     dxx: f64,
     dyy: f64,
+    precision: PhantomData<T>,
 }
 
 impl ConstantDiagonal {
-    /// The operator for conductivities `dxx`, `dyy` (length^2 / time).
+    /// The operator on `f64` fields for conductivities `dxx`, `dyy` (length^2 / time);
+    /// other precisions: [`ConstantDiagonal::to_precision`].
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] if a conductivity is not finite and positive.
     pub fn try_new(grid: Grid, dxx: f64, dyy: f64) -> Result<Self> {
         ensure_positive("dxx", dxx)?;
         ensure_positive("dyy", dyy)?;
-        Ok(Self { grid, dxx, dyy })
+        Ok(Self {
+            grid,
+            dxx,
+            dyy,
+            precision: PhantomData,
+        })
+    }
+}
+
+impl<T: Real> ConstantDiagonal<T> {
+    /// The same operator on fields of `U`.
+    pub fn to_precision<U: Real>(&self) -> ConstantDiagonal<U> {
+        ConstantDiagonal {
+            grid: self.grid,
+            dxx: self.dxx,
+            dyy: self.dyy,
+            precision: PhantomData,
+        }
     }
 
     /// Stencil weights `(cx, cy) = (dxx / h^2, dyy / h^2)`.
@@ -79,19 +110,19 @@ impl ConstantDiagonal {
     }
 }
 
-impl DiffusionOperator for ConstantDiagonal {
+impl<T: Real> DiffusionOperator<T> for ConstantDiagonal<T> {
     fn grid(&self) -> &Grid {
         &self.grid
     }
 
-    fn apply_row(&self, v: &[f64], j: usize, out: &mut [f64]) {
+    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]) {
         let nx = self.grid.nx();
         let (jm, jp) = self.grid.neighbours_y(j);
         let (cx, cy) = self.weights();
         let stencil = FivePoint {
-            c0: -2.0 * (cx + cy),
-            cx,
-            cy,
+            c0: T::narrow(-2.0 * (cx + cy)),
+            cx: T::narrow(cx),
+            cy: T::narrow(cy),
         };
         let row = &v[j * nx..(j + 1) * nx];
         let below = &v[jm * nx..(jm + 1) * nx];
@@ -108,16 +139,16 @@ impl DiffusionOperator for ConstantDiagonal {
 /// The weights of the 5-point stencil: centre `c0 = -2 (cx + cy)`, `cx = dxx / h^2`,
 /// `cy = dyy / h^2`.
 #[derive(Clone, Copy)]
-struct FivePoint {
-    c0: f64,
-    cx: f64,
-    cy: f64,
+struct FivePoint<T> {
+    c0: T,
+    cx: T,
+    cy: T,
 }
 
-impl FivePoint {
+impl<T: Real> FivePoint<T> {
     /// `c0 v + cx (v_W + v_E) + cy (v_S + v_N)` from the centre and the two neighbour sums.
     #[inline(always)]
-    fn node(self, centre: f64, west_east: f64, south_north: f64) -> f64 {
+    fn node(self, centre: T, west_east: T, south_north: T) -> T {
         self.cx
             .mul_add(west_east, self.cy.mul_add(south_north, self.c0 * centre))
     }
@@ -132,7 +163,13 @@ impl FivePoint {
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn five_point_row(stencil: &FivePoint, row: &[f64], below: &[f64], above: &[f64], out: &mut [f64]) {
+fn five_point_row<T: Real>(
+    stencil: &FivePoint<T>,
+    row: &[T],
+    below: &[T],
+    above: &[T],
+    out: &mut [T],
+) {
     let nx = out.len();
     out[0] = stencil.node(row[0], row[nx - 1] + row[1], below[0] + above[0]);
     out[nx - 1] = stencil.node(

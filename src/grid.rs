@@ -230,11 +230,11 @@ impl Grid {
         out
     }
 
-    /// Checks that `field` has one value per node.
+    /// Checks that `field` (of any element type) has one value per node.
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] naming `what` otherwise.
-    pub fn check_len(&self, what: &'static str, field: &[f64]) -> Result<()> {
+    pub fn check_len<T>(&self, what: &'static str, field: &[T]) -> Result<()> {
         if field.len() == self.len() {
             Ok(())
         } else {

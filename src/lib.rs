@@ -13,6 +13,7 @@
 //! | [`grid`] | periodic grids and the field layout |
 //! | [`fd`] | finite-difference operators (gradient, divergence, `Div(K Grad v)`) |
 //! | [`ionic`] | the [`ionic::IonicModel`] trait and the Aliev–Panfilov model |
+//! | [`real`] | the float types (`f64`, `f32`) of the rigid electrical path |
 //! | [`electrics`] | the tissue stepper, spiral initiation, observables |
 //! | [`kinematics`] | `F = Fe Fo`, activation laws |
 //! | [`constitutive`] | strain energies and the active-strain composition |
@@ -40,9 +41,11 @@ pub mod io;
 pub mod ionic;
 pub mod kinematics;
 pub mod mechanics;
+pub mod real;
 pub mod study;
 pub mod sweep;
 pub mod transfer;
 
 pub use error::{Error, Result};
 pub use grid::Grid;
+pub use real::Real;

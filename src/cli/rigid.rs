@@ -1,13 +1,14 @@
-//! `cardiomech rigid`: a rigid-tissue Aliev–Panfilov run from given NPY fields, timed.
+//! `cardiomech rigid`: a rigid-tissue Aliev–Panfilov run from given NPY fields, timed,
+//! in `f64` or `f32` (`--precision`; the files stay float64 either way).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use cardiomech::electrics::{TissueState, TissueStepper};
+use cardiomech::electrics::{NoSource, TissueState, TissueStepper};
 use cardiomech::fd::ConstantDiagonal;
 use cardiomech::io::npy;
 use cardiomech::ionic::AlievPanfilov;
-use cardiomech::{Error, Grid, Result};
+use cardiomech::{Error, Grid, Real, Result};
 
 use super::cell::SchemeArg;
 
@@ -53,6 +54,19 @@ pub struct Args {
     /// Output directory for `v.npy` and `w.npy`.
     #[arg(long)]
     pub out: PathBuf,
+    /// Float type of the computation: the inputs are rounded to it once, the outputs
+    /// written back as float64.
+    #[arg(long, value_enum, default_value_t = Precision::F64)]
+    pub precision: Precision,
+}
+
+/// Float type of a run.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// Double precision (the default).
+    F64,
+    /// Single precision: twice the SIMD lanes of the ionic kernel.
+    F32,
 }
 
 /// A 2D field read from NPY, in the crate's layout.
@@ -101,6 +115,44 @@ fn write_field(path: PathBuf, grid: &Grid, data: &[f64], peer_layout: bool) -> R
     }
 }
 
+/// The final state (fields in `f64`), the timed seconds and the thread count.
+struct Timed {
+    v: Vec<f64>,
+    w: Vec<f64>,
+    seconds: f64,
+    threads: usize,
+}
+
+/// Runs `args.steps` steps in precision `T` from `v0`, `w0` after `args.warmup`
+/// untimed ones.
+fn timed_run<T: Real>(args: &Args, grid: Grid, v0: Vec<f64>, w0: Vec<f64>) -> Result<Timed> {
+    let model = AlievPanfilov::default().to_precision::<T>();
+    let diffusion = ConstantDiagonal::try_new(grid, args.dxx, args.dyy)?.to_precision::<T>();
+    let mut stepper = TissueStepper::try_new(model, diffusion, args.scheme.into(), args.dt)?;
+    let start = TissueState::from_fields(&grid, &AlievPanfilov::default(), 0.0, v0, w0)?
+        .to_precision::<T>()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Config(format!("thread pool: {e}")))?;
+    let (state, seconds) = pool.install(|| -> Result<_> {
+        let mut warm = start.clone();
+        stepper.run(&mut warm, args.warmup, &NoSource)?;
+        let mut state = start;
+        let t0 = Instant::now();
+        stepper.run(&mut state, args.steps, &NoSource)?;
+        Ok((state, t0.elapsed().as_secs_f64()))
+    })?;
+    let state = state.to_precision::<f64>()?;
+    let w = state.state_field(0);
+    Ok(Timed {
+        v: state.into_parts().1,
+        w,
+        seconds,
+        threads: pool.current_num_threads(),
+    })
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let v = read_field(&args.v0, args.peer_layout)?;
@@ -113,38 +165,25 @@ pub fn run(args: Args) -> Result<()> {
         });
     }
     let grid = Grid::try_new(v.nx, v.ny, args.h, [0.0, 0.0])?;
-    let model = AlievPanfilov::default();
-    let diffusion = ConstantDiagonal::try_new(grid, args.dxx, args.dyy)?;
-    let mut stepper = TissueStepper::try_new(model, diffusion, args.scheme.into(), args.dt)?;
-    let start = TissueState::from_fields(&grid, &model, 0.0, v.data, w.data)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Error::Config(format!("thread pool: {e}")))?;
-    let (state, seconds) = pool.install(|| -> Result<_> {
-        let mut warm = start.clone();
-        stepper.run(&mut warm, args.warmup, &cardiomech::electrics::NoSource)?;
-        let mut state = start;
-        let t0 = Instant::now();
-        stepper.run(&mut state, args.steps, &cardiomech::electrics::NoSource)?;
-        Ok((state, t0.elapsed().as_secs_f64()))
-    })?;
+    let (run, precision) = match args.precision {
+        Precision::F64 => (timed_run::<f64>(&args, grid, v.data, w.data)?, f64::NAME),
+        Precision::F32 => (timed_run::<f32>(&args, grid, v.data, w.data)?, f32::NAME),
+    };
     std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
-    let w_final = state.state_field(0);
-    write_field(args.out.join("v.npy"), &grid, state.v(), args.peer_layout)?;
-    write_field(args.out.join("w.npy"), &grid, &w_final, args.peer_layout)?;
+    write_field(args.out.join("v.npy"), &grid, &run.v, args.peer_layout)?;
+    write_field(args.out.join("w.npy"), &grid, &run.w, args.peer_layout)?;
     let updates = (grid.len() * args.steps) as f64;
     println!(
-        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
+        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{precision}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
         grid.nx(),
         grid.ny(),
         args.steps,
-        stepper.scheme(),
-        pool.current_num_threads(),
-        seconds,
-        updates / seconds,
-        state.v().iter().sum::<f64>(),
-        w_final.iter().sum::<f64>(),
+        cardiomech::ionic::Scheme::from(args.scheme),
+        run.threads,
+        run.seconds,
+        updates / run.seconds,
+        run.v.iter().sum::<f64>(),
+        run.w.iter().sum::<f64>(),
     );
     Ok(())
 }

@@ -26,13 +26,24 @@
 //! new value is within [`BLOW_UP_BOUND`] (a NaN fails the check), and returns
 //! [`Error::BlowUp`] with the time of the step and the node of the first offending value
 //! (smallest flat index, so the report is deterministic too).
+//!
+//! # Precision
+//!
+//! The stepper, the state and the [`Source`] are generic over the float type
+//! `T: Real` of the fields (`f64` by default): `TissueStepper<M, D, f32>` runs a model
+//! implementing `IonicModel<f32>` (e.g. `AlievPanfilov<f32>`) with an operator
+//! implementing `DiffusionOperator<f32>` (e.g. `ConstantDiagonal<f32>`), on
+//! `TissueState<f32>`. Time and `dt` stay `f64` (the kernels get `dt` rounded to `T`;
+//! the time of step `k` is still `t0 + k dt` in `f64`). The tensor diffusion of the
+//! coupled path is `f64` only.
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::fd::DiffusionOperator;
-use crate::grid::{check_finite, Grid};
+use crate::grid::Grid;
 use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
+use crate::real::Real;
 
 /// Fewest cells per rayon task (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
@@ -40,39 +51,41 @@ pub const MIN_BAND_CELLS: usize = 4096;
 /// Bands per rayon thread and step (see the module docs).
 pub const BANDS_PER_THREAD: usize = 1;
 
-/// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step.
+/// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step, on
+/// fields of `T` (`f64` by default).
 ///
 /// Implementations must be pure functions of their inputs (and of `self`) so that the
 /// stepper's results stay independent of the thread count.
-pub trait Source: Sync {
+pub trait Source<T: Real = f64>: Sync {
     /// Adds the source of row `j` at time `t` to `out` (length `nx`), given the row's
     /// current potential `v_row` (length `nx`).
-    fn add_row(&self, t: f64, j: usize, v_row: &[f64], out: &mut [f64]);
+    fn add_row(&self, t: f64, j: usize, v_row: &[T], out: &mut [T]);
 }
 
 /// The source that adds nothing.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NoSource;
 
-impl Source for NoSource {
+impl<T: Real> Source<T> for NoSource {
     #[inline]
-    fn add_row(&self, _t: f64, _j: usize, _v_row: &[f64], _out: &mut [f64]) {}
+    fn add_row(&self, _t: f64, _j: usize, _v_row: &[T], _out: &mut [T]) {}
 }
 
 /// The electrical state of a tissue: time, potential, and the ionic model's other state
 /// variables in the cell-major layout of [`crate::ionic`] (state `s` of node `c` at
-/// `states[c * n_states + s]`; nodes in the layout of [`crate::grid`]).
+/// `states[c * n_states + s]`; nodes in the layout of [`crate::grid`]), the fields in
+/// `T` (`f64` by default), the time in `f64`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TissueState {
+pub struct TissueState<T: Real = f64> {
     t: f64,
-    v: Vec<f64>,
-    states: Vec<f64>,
+    v: Vec<T>,
+    states: Vec<T>,
     n_states: usize,
 }
 
-impl TissueState {
+impl<T: Real> TissueState<T> {
     /// Every node at the model's resting state, `t = 0`.
-    pub fn resting<M: IonicModel + ?Sized>(grid: &Grid, model: &M) -> Self {
+    pub fn resting<M: IonicModel<T> + ?Sized>(grid: &Grid, model: &M) -> Self {
         let (v_rest, s_rest) = model.resting_state();
         Self {
             t: 0.0,
@@ -87,12 +100,12 @@ impl TissueState {
     /// # Errors
     /// [`Error::ShapeMismatch`] if `v` does not have one value per node or `states` not
     /// `n_states()` per node; [`Error::NonFinite`] if any value or `t` is not finite.
-    pub fn from_fields<M: IonicModel + ?Sized>(
+    pub fn from_fields<M: IonicModel<T> + ?Sized>(
         grid: &Grid,
         model: &M,
         t: f64,
-        v: Vec<f64>,
-        states: Vec<f64>,
+        v: Vec<T>,
+        states: Vec<T>,
     ) -> Result<Self> {
         grid.check_len("v", &v)?;
         let ns = model.n_states();
@@ -103,7 +116,12 @@ impl TissueState {
                 found: format!("{} values", states.len()),
             });
         }
-        check_finite("t", std::slice::from_ref(&t))?;
+        if !t.is_finite() {
+            return Err(Error::NonFinite {
+                what: "t",
+                index: 0,
+            });
+        }
         check_finite("v", &v)?;
         check_finite("ionic states", &states)?;
         Ok(Self {
@@ -125,22 +143,22 @@ impl TissueState {
     }
 
     /// The potential field.
-    pub fn v(&self) -> &[f64] {
+    pub fn v(&self) -> &[T] {
         &self.v
     }
 
     /// The potential field, mutable (for stimuli and protocol interventions).
-    pub fn v_mut(&mut self) -> &mut [f64] {
+    pub fn v_mut(&mut self) -> &mut [T] {
         &mut self.v
     }
 
     /// All other state variables, cell-major.
-    pub fn states(&self) -> &[f64] {
+    pub fn states(&self) -> &[T] {
         &self.states
     }
 
     /// All other state variables, cell-major, mutable.
-    pub fn states_mut(&mut self) -> &mut [f64] {
+    pub fn states_mut(&mut self) -> &mut [T] {
         &mut self.states
     }
 
@@ -153,7 +171,7 @@ impl TissueState {
     ///
     /// # Panics
     /// If `s >= n_states()`.
-    pub fn state_field(&self, s: usize) -> Vec<f64> {
+    pub fn state_field(&self, s: usize) -> Vec<T> {
         assert!(s < self.n_states, "state index {s} out of range");
         self.states
             .iter()
@@ -167,32 +185,58 @@ impl TissueState {
     ///
     /// # Panics
     /// If `s >= n_states()`.
-    pub fn state_iter_mut(&mut self, s: usize) -> impl Iterator<Item = &mut f64> + '_ {
+    pub fn state_iter_mut(&mut self, s: usize) -> impl Iterator<Item = &mut T> + '_ {
         assert!(s < self.n_states, "state index {s} out of range");
         self.states.iter_mut().skip(s).step_by(self.n_states)
     }
 
     /// Consumes the state into `(t, v, states)`.
-    pub fn into_parts(self) -> (f64, Vec<f64>, Vec<f64>) {
+    pub fn into_parts(self) -> (f64, Vec<T>, Vec<T>) {
         (self.t, self.v, self.states)
+    }
+
+    /// The same state with its fields rounded to `U` (exact when `U` is wider).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] if a value overflows `U`.
+    pub fn to_precision<U: Real>(&self) -> Result<TissueState<U>> {
+        let convert = |f: &[T]| f.iter().map(|x| U::narrow(x.widen())).collect::<Vec<U>>();
+        let (v, states) = (convert(&self.v), convert(&self.states));
+        check_finite("v", &v)?;
+        check_finite("ionic states", &states)?;
+        Ok(TissueState {
+            t: self.t,
+            v,
+            states,
+            n_states: self.n_states,
+        })
+    }
+}
+
+/// [`Error::NonFinite`] at the first NaN or infinity of `field`.
+fn check_finite<T: Real>(what: &'static str, field: &[T]) -> Result<()> {
+    match field.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(Error::NonFinite { what, index }),
     }
 }
 
 /// Explicit-diffusion, batched-reaction stepper on a periodic grid.
 ///
-/// Generic over the ionic model `M` and the diffusion operator `D`; the operator can be
+/// Generic over the ionic model `M`, the diffusion operator `D` and the float type `T`
+/// of the fields (`f64` by default; see the module docs); the operator can be
 /// replaced between steps ([`TissueStepper::set_diffusion`],
 /// [`TissueStepper::update_diffusion`]), which is how the coupled stepper brings in the
 /// deformed configuration's conductivity every mechanics interval.
 #[derive(Debug)]
-pub struct TissueStepper<M, D> {
+pub struct TissueStepper<M, D, T: Real = f64> {
     model: M,
     diffusion: D,
     scheme: Scheme,
     dt: f64,
     min_band_rows: usize,
-    v_next: Vec<f64>,
-    row_scratch: Vec<f64>,
+    v_next: Vec<T>,
+    row_scratch: Vec<T>,
 }
 
 /// A non-finite or exploding value found in a band: flat node index, field, value.
@@ -202,7 +246,7 @@ struct Offender {
     value: f64,
 }
 
-impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
+impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> {
     /// A stepper advancing `model` with `scheme` and time step `dt` under `diffusion`.
     ///
     /// # Errors
@@ -221,8 +265,8 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
             scheme,
             dt,
             min_band_rows,
-            v_next: grid.zeros(),
-            row_scratch: vec![0.0; n_bands * grid.nx()],
+            v_next: vec![T::zero(); grid.len()],
+            row_scratch: vec![T::zero(); n_bands * grid.nx()],
         })
     }
 
@@ -252,7 +296,7 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     }
 
     /// The resting state of the model on the stepper's grid.
-    pub fn resting_state(&self) -> TissueState {
+    pub fn resting_state(&self) -> TissueState<T> {
         TissueState::resting(self.grid(), &self.model)
     }
 
@@ -286,7 +330,7 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     ///
     /// # Errors
     /// As [`TissueStepper::step_with`].
-    pub fn step(&mut self, state: &mut TissueState) -> Result<()> {
+    pub fn step(&mut self, state: &mut TissueState<T>) -> Result<()> {
         self.step_with(state, &NoSource)
     }
 
@@ -296,9 +340,9 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     ///
     /// # Errors
     /// As [`TissueStepper::step_with`]; the run stops at the first error.
-    pub fn run<S: Source + ?Sized>(
+    pub fn run<S: Source<T> + ?Sized>(
         &mut self,
-        state: &mut TissueState,
+        state: &mut TissueState<T>,
         n: usize,
         source: &S,
     ) -> Result<()> {
@@ -319,9 +363,9 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
     /// new time and the first node (smallest flat index) whose `v` or state left
     /// `[-BLOW_UP_BOUND, BLOW_UP_BOUND]` or became NaN. After a blow-up the state's
     /// ionic variables are partly advanced and `v`, `t` are not: discard it.
-    pub fn step_with<S: Source + ?Sized>(
+    pub fn step_with<S: Source<T> + ?Sized>(
         &mut self,
-        state: &mut TissueState,
+        state: &mut TissueState<T>,
         source: &S,
     ) -> Result<()> {
         self.check_state(state)?;
@@ -336,7 +380,7 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
             diffusion: &self.diffusion,
             source,
             scheme: self.scheme,
-            dt: self.dt,
+            dt: T::narrow(self.dt),
             t: state.t,
             v: &state.v,
             nx,
@@ -376,7 +420,7 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
         ny.div_ceil(bands).max(self.min_band_rows)
     }
 
-    fn check_state(&self, state: &TissueState) -> Result<()> {
+    fn check_state(&self, state: &TissueState<T>) -> Result<()> {
         let grid = self.grid();
         grid.check_len("v", &state.v)?;
         let ns = self.model.n_states();
@@ -396,26 +440,29 @@ impl<M: IonicModel, D: DiffusionOperator> TissueStepper<M, D> {
 }
 
 /// Everything one band of rows needs, shared read-only by all bands of a step.
-struct BandKernel<'a, M: ?Sized, D: ?Sized, S: ?Sized> {
+struct BandKernel<'a, T, M: ?Sized, D: ?Sized, S: ?Sized> {
     model: &'a M,
     diffusion: &'a D,
     source: &'a S,
     scheme: Scheme,
-    dt: f64,
+    /// `dt` rounded to `T`.
+    dt: T,
     t: f64,
-    v: &'a [f64],
+    v: &'a [T],
     nx: usize,
     ns: usize,
 }
 
-impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, D, S> {
+impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized>
+    BandKernel<'_, T, M, D, S>
+{
     /// Advances the rows `j0..` of one band; returns the first offending value.
     fn advance(
         &self,
         j0: usize,
-        v_out: &mut [f64],
-        s_out: &mut [f64],
-        scratch: &mut [f64],
+        v_out: &mut [T],
+        s_out: &mut [T],
+        scratch: &mut [T],
     ) -> Option<Offender> {
         let nx = self.nx;
         for (r, (v_row_new, s_row)) in v_out
@@ -437,8 +484,8 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
     }
 
     /// The first out-of-bounds value of row `j` (a cold path).
-    fn locate(&self, j: usize, v_row: &[f64], s_row: &[f64]) -> Option<Offender> {
-        let bad = |x: &f64| is_blow_up(*x);
+    fn locate(&self, j: usize, v_row: &[T], s_row: &[T]) -> Option<Offender> {
+        let bad = |x: &T| is_blow_up(*x);
         let in_v = v_row.iter().position(bad).map(|i| (i, "v", v_row[i]));
         let in_s = s_row
             .iter()
@@ -448,7 +495,7 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
         Some(Offender {
             index: j * self.nx + i,
             field,
-            value,
+            value: value.widen(),
         })
     }
 }
@@ -460,13 +507,12 @@ impl<M: IonicModel, D: DiffusionOperator, S: Source + ?Sized> BandKernel<'_, M, 
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn all_bounded(values: &[f64]) -> bool {
-    values
-        .iter()
-        .fold(true, |ok, x| ok & (x.abs() <= BLOW_UP_BOUND))
+fn all_bounded<T: Real>(values: &[T]) -> bool {
+    let bound = T::narrow(BLOW_UP_BOUND);
+    values.iter().fold(true, |ok, x| ok & (x.abs() <= bound))
 }
 
-fn check_stability<D: DiffusionOperator + ?Sized>(diffusion: &D, dt: f64) -> Result<()> {
+fn check_stability<T: Real, D: DiffusionOperator<T> + ?Sized>(diffusion: &D, dt: f64) -> Result<()> {
     let limit = diffusion.stable_dt();
     if dt <= limit {
         Ok(())

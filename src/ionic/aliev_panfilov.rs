@@ -35,7 +35,8 @@
 //!
 //! The roots are those of (30); only the rounding differs (a few ulps). The root runs
 //! on the divide unit, the reciprocal `r` is computed from multiply–adds only
-//! (`ionic::division_free`, private: bit-trick seed and four Newton steps, within one ulp), and
+//! (`ionic::division_free`, private: bit-trick seed and four Newton steps in `f64`, three in
+//! `f32`, within one ulp), and
 //! the products and sums are fused multiply–adds: the divide unit and the FMA ports are
 //! then about equally loaded (both on the divide unit, or both on the FMA ports, measured
 //! slower). Explicit Euler takes its one reciprocal, `1 / (mu2 + v)`, the same way.
@@ -59,36 +60,90 @@
 //! Resting tissue ahead of a wave decays towards `v = 0` exponentially, and its values
 //! pass through the subnormal range, where arithmetic is about a hundred times slower on
 //! x86. Both kernels therefore flush every new `v` and `w` with `|x| < flush_below`
-//! (default `1e-150`) to zero with a branch-free select. The threshold is chosen so
-//! that the product of two stored values stays normal (`1e-300 > 2.2e-308`), so no
-//! subnormal appears inside the kernel either. The change it makes is below `1e-150`
-//! in absolute value, far under the round-off of O(1) values; the tests show the
-//! fields of a tissue run with and without the flush agree to that level.
+//! to zero with a branch-free select. The default threshold is per precision,
+//! [`Real::DEFAULT_FLUSH_BELOW`]: `1e-150` in `f64`, `1e-18` in `f32`, chosen so that
+//! the product of two stored values stays normal (`1e-300 > 2.2e-308`,
+//! `1e-36 > 1.18e-38`), so no subnormal appears inside the kernel either. The change it
+//! makes is far under the round-off of O(1) values; the tests show the fields of a
+//! tissue run with and without the flush agree to that level.
 //!
-//! # Why `f64` only
+//! # Precision
 //!
-//! The crate's fields, operators and mechanics are `f64`, the flush threshold above is
-//! an `f64` argument, and the implementations this scheme is checked against (the
-//! peers, the Dormand–Prince reference) are `f64`; the kernels are not generic over the
-//! float type.
+//! `AlievPanfilov<T>` evaluates its kernels in `T: Real` (`f64` by default, or `f32`):
+//! the parameters are `f64` (validated once), the per-step constants are computed in
+//! `f64` and rounded to `T` once per batch, and the cell arithmetic is in `T`. The
+//! constructors ([`AlievPanfilov::try_new`], `Default`, deserialisation of a
+//! configuration) give the `f64` model; [`AlievPanfilov::to_precision`] gives the same
+//! parameters in another precision. In `f32` the kernel runs 16 cells per AVX-512
+//! instruction instead of 8 and the root costs less, about twice the throughput; the
+//! result agrees with the `f64` kernel to a few `f32` ulps per step (tested), and a
+//! tissue run stays close to the `f64` run (see `docs/electrics.md`).
 
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
 use super::{division_free, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
+use crate::real::Real;
 
-/// The Aliev–Panfilov model (parameters of SPEC §2 by default).
+/// The Aliev–Panfilov model (parameters of SPEC §2 by default), evaluated in `T`
+/// (`f64` by default; see the module docs).
 ///
 /// Deserialization validates (missing fields take the paper's values), so a
 /// `[model]` table of a TOML configuration is either a valid model or an error.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "Parameters", into = "Parameters")]
-pub struct AlievPanfilov {
-    p: Parameters,
+#[serde(
+    try_from = "Parameters",
+    into = "Parameters",
+    bound(serialize = "", deserialize = "")
+)]
+pub struct AlievPanfilov<T: Real = f64> {
+    rates: Rates,
+    flush_below: T,
 }
 
-/// Plain parameter record (the serde mirror of [`AlievPanfilov`]).
+/// The model's rate parameters (validated, `f64`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Rates {
+    k: f64,
+    a1: f64,
+    a2: f64,
+    eps: f64,
+    mu1: f64,
+    mu2: f64,
+}
+
+impl Rates {
+    /// The paper's values (SPEC §2).
+    const PAPER: Rates = Rates {
+        k: 8.0,
+        a1: 0.15,
+        a2: 0.15,
+        eps: 0.002,
+        mu1: 0.2,
+        mu2: 0.3,
+    };
+
+    fn validated(self) -> Result<Self> {
+        ensure_positive("k", self.k)?;
+        ensure_finite("a1", self.a1)?;
+        if !(self.a1 > 0.0 && self.a1 < 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "a1",
+                value: self.a1,
+                reason: "must lie in (0, 1)",
+            });
+        }
+        ensure_non_negative("a2", self.a2)?;
+        ensure_non_negative("eps", self.eps)?;
+        ensure_non_negative("mu1", self.mu1)?;
+        ensure_positive("mu2", self.mu2)?;
+        Ok(self)
+    }
+}
+
+/// Plain parameter record (the serde mirror of [`AlievPanfilov`]); a missing
+/// `flush_below` takes the default of the precision.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct Parameters {
@@ -98,210 +153,248 @@ struct Parameters {
     eps: f64,
     mu1: f64,
     mu2: f64,
-    flush_below: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    flush_below: Option<f64>,
 }
 
 impl Default for Parameters {
     fn default() -> Self {
+        let r = Rates::PAPER;
         Self {
-            k: 8.0,
-            a1: 0.15,
-            a2: 0.15,
-            eps: 0.002,
-            mu1: 0.2,
-            mu2: 0.3,
-            flush_below: AlievPanfilov::DEFAULT_FLUSH_BELOW,
+            k: r.k,
+            a1: r.a1,
+            a2: r.a2,
+            eps: r.eps,
+            mu1: r.mu1,
+            mu2: r.mu2,
+            flush_below: None,
         }
     }
 }
 
-impl TryFrom<Parameters> for AlievPanfilov {
+impl<T: Real> TryFrom<Parameters> for AlievPanfilov<T> {
     type Error = Error;
 
     fn try_from(p: Parameters) -> Result<Self> {
-        ensure_positive("k", p.k)?;
-        ensure_finite("a1", p.a1)?;
-        if !(p.a1 > 0.0 && p.a1 < 1.0) {
-            return Err(Error::InvalidParameter {
-                name: "a1",
-                value: p.a1,
-                reason: "must lie in (0, 1)",
-            });
+        let rates = Rates {
+            k: p.k,
+            a1: p.a1,
+            a2: p.a2,
+            eps: p.eps,
+            mu1: p.mu1,
+            mu2: p.mu2,
         }
-        ensure_non_negative("a2", p.a2)?;
-        ensure_non_negative("eps", p.eps)?;
-        ensure_non_negative("mu1", p.mu1)?;
-        ensure_positive("mu2", p.mu2)?;
-        ensure_non_negative("flush_below", p.flush_below)?;
-        if p.flush_below > Self::MAX_FLUSH_BELOW {
-            return Err(Error::InvalidParameter {
-                name: "flush_below",
-                value: p.flush_below,
-                reason: "must be <= 1e-100 (it only removes subnormal-prone values)",
-            });
-        }
-        Ok(Self { p })
+        .validated()?;
+        let flush_below = p.flush_below.map_or(Ok(T::DEFAULT_FLUSH_BELOW), flush_threshold)?;
+        Ok(Self { rates, flush_below })
     }
 }
 
-impl From<AlievPanfilov> for Parameters {
-    fn from(m: AlievPanfilov) -> Self {
-        m.p
+/// A flush threshold given in `f64`, checked for precision `T`: `0`, or a normal
+/// number of `T` not above [`Real::MAX_FLUSH_BELOW`].
+fn flush_threshold<T: Real>(x: f64) -> Result<T> {
+    ensure_non_negative("flush_below", x)?;
+    let normal = x >= T::min_positive_value().widen();
+    if x > T::MAX_FLUSH_BELOW || (x > 0.0 && !normal) {
+        return Err(Error::InvalidParameter {
+            name: "flush_below",
+            value: x,
+            reason: "must be 0 or a normal number <= 1e-100 (f64), in [1.2e-38, 1e-15] (f32)",
+        });
+    }
+    Ok(T::narrow(x))
+}
+
+impl<T: Real> From<AlievPanfilov<T>> for Parameters {
+    fn from(m: AlievPanfilov<T>) -> Self {
+        let r = m.rates;
+        Self {
+            k: r.k,
+            a1: r.a1,
+            a2: r.a2,
+            eps: r.eps,
+            mu1: r.mu1,
+            mu2: r.mu2,
+            flush_below: Some(m.flush_below.widen()),
+        }
     }
 }
 
 impl Default for AlievPanfilov {
-    /// The paper's parameters (SPEC §2).
+    /// The paper's parameters (SPEC §2), in `f64`.
     fn default() -> Self {
         Self {
-            p: Parameters::default(),
+            rates: Rates::PAPER,
+            flush_below: f64::DEFAULT_FLUSH_BELOW,
         }
     }
 }
 
 impl AlievPanfilov {
-    /// Default flush threshold for new `v`, `w` values (see the module docs).
-    pub const DEFAULT_FLUSH_BELOW: f64 = 1e-150;
-    /// Largest accepted flush threshold.
-    pub const MAX_FLUSH_BELOW: f64 = 1e-100;
+    /// Default flush threshold of the `f64` model (see the module docs and
+    /// [`Real::DEFAULT_FLUSH_BELOW`] for the other precisions).
+    pub const DEFAULT_FLUSH_BELOW: f64 = <f64 as Real>::DEFAULT_FLUSH_BELOW;
+    /// Largest accepted flush threshold of the `f64` model.
+    pub const MAX_FLUSH_BELOW: f64 = <f64 as Real>::MAX_FLUSH_BELOW;
 
-    /// A model with the given parameters: excitability `k`, excitation threshold `a1`,
-    /// recovery offset `a2`, recovery rates `eps`, `mu1`, `mu2` (all dimensionless; time
-    /// in the model's units).
+    /// A model in `f64` with the given parameters: excitability `k`, excitation
+    /// threshold `a1`, recovery offset `a2`, recovery rates `eps`, `mu1`, `mu2` (all
+    /// dimensionless; time in the model's units). Other precisions:
+    /// [`AlievPanfilov::to_precision`].
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless `k > 0`, `0 < a1 < 1`, `a2, eps, mu1 >= 0`,
     /// `mu2 > 0`, all finite.
     pub fn try_new(k: f64, a1: f64, a2: f64, eps: f64, mu1: f64, mu2: f64) -> Result<Self> {
-        Self::try_from(Parameters {
+        let rates = Rates {
             k,
             a1,
             a2,
             eps,
             mu1,
             mu2,
-            flush_below: Self::DEFAULT_FLUSH_BELOW,
+        }
+        .validated()?;
+        Ok(Self {
+            rates,
+            flush_below: f64::DEFAULT_FLUSH_BELOW,
         })
+    }
+}
+
+impl<T: Real> AlievPanfilov<T> {
+    /// The same parameters evaluated in precision `U`, with `U`'s default flush
+    /// threshold ([`Real::DEFAULT_FLUSH_BELOW`]; change it with
+    /// [`AlievPanfilov::with_flush_below`]).
+    pub fn to_precision<U: Real>(&self) -> AlievPanfilov<U> {
+        AlievPanfilov {
+            rates: self.rates,
+            flush_below: U::DEFAULT_FLUSH_BELOW,
+        }
     }
 
     /// The same model with another subnormal flush threshold (`0` disables flushing).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] unless `0 <= flush_below <= 1e-100`.
+    /// [`Error::InvalidParameter`] unless `flush_below` is `0` or a normal number of `T`
+    /// with `flush_below <= Real::MAX_FLUSH_BELOW` (`1e-100` in `f64`, `1e-15` in `f32`).
     pub fn with_flush_below(self, flush_below: f64) -> Result<Self> {
-        Self::try_from(Parameters {
-            flush_below,
-            ..self.p
+        Ok(Self {
+            flush_below: flush_threshold(flush_below)?,
+            ..self
         })
     }
 
     /// Excitability `k`.
     pub fn k(&self) -> f64 {
-        self.p.k
+        self.rates.k
     }
     /// Excitation threshold `a1` (the paper's `alpha_1`).
     pub fn a1(&self) -> f64 {
-        self.p.a1
+        self.rates.a1
     }
     /// Recovery offset `a2` (the paper's `alpha_2`).
     pub fn a2(&self) -> f64 {
-        self.p.a2
+        self.rates.a2
     }
     /// Recovery rate `eps`.
     pub fn eps(&self) -> f64 {
-        self.p.eps
+        self.rates.eps
     }
     /// Recovery coefficient `mu1`.
     pub fn mu1(&self) -> f64 {
-        self.p.mu1
+        self.rates.mu1
     }
     /// Recovery coefficient `mu2`.
     pub fn mu2(&self) -> f64 {
-        self.p.mu2
+        self.rates.mu2
     }
     /// Subnormal flush threshold.
-    pub fn flush_below(&self) -> f64 {
-        self.p.flush_below
+    pub fn flush_below(&self) -> T {
+        self.flush_below
     }
 
     /// Largest `dt` (exclusive) for which the denominator of (29) is positive for every
     /// `v`: `4 / (k (1 - a1)^2)`.
     pub fn semi_implicit_dt_limit(&self) -> f64 {
-        4.0 / (self.p.k * (1.0 - self.p.a1).powi(2))
+        4.0 / (self.rates.k * (1.0 - self.rates.a1).powi(2))
     }
 
     /// Reaction `f_v(v, w) = -k v (v - a1)(v - 1) - v w` (eq. (9) without diffusion
     /// and SAC).
     #[inline]
-    pub fn f_v(&self, v: f64, w: f64) -> f64 {
-        -self.p.k * v * (v - self.p.a1) * (v - 1.0) - v * w
+    pub fn f_v(&self, v: T, w: T) -> T {
+        let (k, a1) = (T::narrow(self.rates.k), T::narrow(self.rates.a1));
+        -k * v * (v - a1) * (v - T::one()) - v * w
     }
 
     /// Recovery rate `dw/dt = -(eps + mu1 w / (mu2 + v)) (w + k v (v - a2 - 1))`
     /// (eq. (10), sign corrected per SPEC §7).
     #[inline]
-    pub fn f_w(&self, v: f64, w: f64) -> f64 {
-        let p = &self.p;
-        -(p.eps + p.mu1 * w / (p.mu2 + v)) * (w + p.k * v * (v - p.a2 - 1.0))
+    pub fn f_w(&self, v: T, w: T) -> T {
+        let r = &self.rates;
+        let c = T::narrow;
+        -(c(r.eps) + c(r.mu1) * w / (c(r.mu2) + v)) * (w + c(r.k) * v * (v - c(r.a2) - T::one()))
     }
 
     /// One semi-implicit step (29)–(30) of a single cell: returns `(v', w')`.
     /// `source` is added to `dv/dt` (diffusion, stimulus, minus the SAC current).
     #[inline]
-    pub fn semi_implicit_cell(&self, dt: f64, v: f64, w: f64, source: f64) -> (f64, f64) {
+    pub fn semi_implicit_cell(&self, dt: T, v: T, w: T, source: T) -> (T, T) {
         Coefficients::new(self, dt).semi_implicit(v, w, source)
     }
 
     /// One forward-Euler step of a single cell: returns `(v', w')`.
     #[inline]
-    pub fn explicit_euler_cell(&self, dt: f64, v: f64, w: f64, source: f64) -> (f64, f64) {
+    pub fn explicit_euler_cell(&self, dt: T, v: T, w: T, source: T) -> (T, T) {
         Coefficients::new(self, dt).explicit_euler(v, w, source)
     }
 }
 
-/// Per-step constants of the kernels, computed once per batch.
+/// Per-step constants of the kernels, computed once per batch in `f64` and rounded to
+/// `T` once.
 #[derive(Clone, Copy, Debug)]
-struct Coefficients {
-    dt: f64,
-    k: f64,
-    dt_k: f64,
-    a1: f64,
-    one_plus_a2: f64,
-    eps: f64,
-    mu1: f64,
-    mu2: f64,
-    dt_mu1: f64,
-    four_dt_mu1: f64,
-    dt_eps: f64,
-    one_plus_dt_eps: f64,
-    flush_below: f64,
+struct Coefficients<T> {
+    dt: T,
+    k: T,
+    dt_k: T,
+    a1: T,
+    one_plus_a2: T,
+    eps: T,
+    mu1: T,
+    mu2: T,
+    dt_mu1: T,
+    four_dt_mu1: T,
+    dt_eps: T,
+    one_plus_dt_eps: T,
+    flush_below: T,
 }
 
-impl Coefficients {
-    fn new(m: &AlievPanfilov, dt: f64) -> Self {
-        let p = &m.p;
+impl<T: Real> Coefficients<T> {
+    fn new(m: &AlievPanfilov<T>, dt: T) -> Self {
+        let (p, c, h) = (&m.rates, T::narrow, dt.widen());
         Self {
             dt,
-            k: p.k,
-            dt_k: dt * p.k,
-            a1: p.a1,
-            one_plus_a2: 1.0 + p.a2,
-            eps: p.eps,
-            mu1: p.mu1,
-            mu2: p.mu2,
-            dt_mu1: dt * p.mu1,
-            four_dt_mu1: 4.0 * dt * p.mu1,
-            dt_eps: dt * p.eps,
-            one_plus_dt_eps: 1.0 + dt * p.eps,
-            flush_below: p.flush_below,
+            k: c(p.k),
+            dt_k: c(h * p.k),
+            a1: c(p.a1),
+            one_plus_a2: c(1.0 + p.a2),
+            eps: c(p.eps),
+            mu1: c(p.mu1),
+            mu2: c(p.mu2),
+            dt_mu1: c(h * p.mu1),
+            four_dt_mu1: c(4.0 * h * p.mu1),
+            dt_eps: c(h * p.eps),
+            one_plus_dt_eps: c(1.0 + h * p.eps),
+            flush_below: m.flush_below,
         }
     }
 
     /// Zero if `|x| < flush_below`, else `x` (compiles to a compare and a blend).
     #[inline(always)]
-    fn flush(&self, x: f64) -> f64 {
+    fn flush(&self, x: T) -> T {
         if x.abs() < self.flush_below {
-            0.0
+            T::zero()
         } else {
             x
         }
@@ -310,25 +403,27 @@ impl Coefficients {
     /// (29)–(30) with one square root and one division-free reciprocal (see the module
     /// docs), multiply–adds fused.
     #[inline(always)]
-    fn semi_implicit(&self, v: f64, w: f64, source: f64) -> (f64, f64) {
+    fn semi_implicit(&self, v: T, w: T, source: T) -> (T, T) {
+        let one = T::one();
         let num = self.dt.mul_add((-v).mul_add(w, source), v);
-        let den = (self.dt_k * (v - self.a1)).mul_add(v - 1.0, 1.0);
+        let den = (self.dt_k * (v - self.a1)).mul_add(v - one, one);
         let den2 = den * den;
         let kk = self.k * num * (-self.one_plus_a2).mul_add(den, num);
         let p = self.mu2.mul_add(den, num);
         let qa4 = self.four_dt_mu1 * den2 * den;
         let qb = (self.one_plus_dt_eps * p).mul_add(den2, self.dt_mu1 * kk * den);
         let qc = self.dt_eps.mul_add(kk, -w * den2) * p;
-        let x = qb + qb.mul_add(qb, -qa4 * qc).max(0.0).sqrt();
+        let x = qb + qb.mul_add(qb, -qa4 * qc).max(T::zero()).sqrt();
         let r = division_free::recip(den * x);
-        (self.flush(num * x * r), self.flush(-2.0 * qc * den * r))
+        let minus_two = -(one + one);
+        (self.flush(num * x * r), self.flush(minus_two * qc * den * r))
     }
 
     /// Forward Euler on both variables, old values on the right-hand side; the divide of
     /// the recovery rate is the division-free reciprocal.
     #[inline(always)]
-    fn explicit_euler(&self, v: f64, w: f64, source: f64) -> (f64, f64) {
-        let fv = (-self.k * v * (v - self.a1)).mul_add(v - 1.0, -v * w);
+    fn explicit_euler(&self, v: T, w: T, source: T) -> (T, T) {
+        let fv = (-self.k * v * (v - self.a1)).mul_add(v - T::one(), -v * w);
         let rate = (self.mu1 * w).mul_add(division_free::recip(self.mu2 + v), self.eps);
         let fw = -rate * (self.k * v).mul_add(v - self.one_plus_a2, w);
         (
@@ -340,25 +435,26 @@ impl Coefficients {
 
 /// One cell update `(v, w, source) -> (v_new, w_new)` applied over a batch (`w`
 /// updated in place). Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch;
-/// `cell` is inlined into each version and the loop autovectorised.
+/// `cell` is inlined into each version and the loop autovectorised (8 lanes per
+/// AVX-512 instruction in `f64`, 16 in `f32`).
 #[multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn batch<F: Fn(f64, f64, f64) -> (f64, f64)>(
+fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     cell: F,
-    v: &[f64],
-    source: &[f64],
-    w: &mut [f64],
-    v_new: &mut [f64],
+    v: &[T],
+    source: &[T],
+    w: &mut [T],
+    v_new: &mut [T],
 ) {
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = cell(vc, *wc, s);
     }
 }
 
-impl IonicModel for AlievPanfilov {
+impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
     fn name(&self) -> &str {
         "aliev-panfilov"
     }
@@ -367,11 +463,11 @@ impl IonicModel for AlievPanfilov {
         &["w"]
     }
 
-    fn resting_state(&self) -> (f64, Vec<f64>) {
-        (0.0, vec![0.0])
+    fn resting_state(&self) -> (T, Vec<T>) {
+        (T::zero(), vec![T::zero()])
     }
 
-    fn rates(&self, v: f64, states: &[f64], dstates: &mut [f64]) -> f64 {
+    fn rates(&self, v: T, states: &[T], dstates: &mut [T]) -> T {
         let w = states[0];
         dstates[0] = self.f_w(v, w);
         self.f_v(v, w)
@@ -398,11 +494,11 @@ impl IonicModel for AlievPanfilov {
     fn step(
         &self,
         scheme: Scheme,
-        dt: f64,
-        v: &[f64],
-        source: &[f64],
-        states: &mut [f64],
-        v_new: &mut [f64],
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
     ) {
         let c = Coefficients::new(self, dt);
         match scheme {

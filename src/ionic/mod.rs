@@ -8,8 +8,8 @@
 //!
 //! # State layout
 //!
-//! For a batch of `n` cells the potential is `v: &[f64]` (length `n`) and the other
-//! state variables are `states: &mut [f64]` of length `n * n_states()`, cell-major:
+//! For a batch of `n` cells the potential is `v: &[T]` (length `n`) and the other
+//! state variables are `states: &mut [T]` of length `n * n_states()`, cell-major:
 //! state `s` of cell `c` is `states[c * n_states() + s]`. A contiguous range of cells is
 //! therefore a contiguous sub-slice of both arrays, which is what the row-parallel
 //! stepper hands out.
@@ -20,10 +20,19 @@
 //! the ionic current) and `source` is whatever the caller adds per cell: the diffusion
 //! term, a stimulus, minus the stretch-activated current. Sources are given per cell, so
 //! new currents plug in without touching the model.
+//!
+//! # Precision
+//!
+//! [`IonicModel<T>`] is generic over the float type `T: Real` of the state arrays, with
+//! `T = f64` as default: `impl IonicModel for MyModel` is an `f64` model, and a model
+//! that also runs in `f32` (like [`AlievPanfilov<T>`], a type parameterised by its
+//! precision) implements `IonicModel<T>` for its own `T`. Parameters, `dt` checks and
+//! time stay `f64`.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_positive, Error, Result};
+use crate::real::Real;
 
 pub mod aliev_panfilov;
 pub mod appendix_a;
@@ -39,8 +48,8 @@ pub const BLOW_UP_BOUND: f64 = 1e3;
 
 /// Whether `x` is NaN or beyond [`BLOW_UP_BOUND`] in magnitude.
 #[inline]
-pub fn is_blow_up(x: f64) -> bool {
-    x.is_nan() || x.abs() > BLOW_UP_BOUND
+pub fn is_blow_up<T: Real>(x: T) -> bool {
+    x.is_nan() || x.abs() > T::narrow(BLOW_UP_BOUND)
 }
 
 /// Time-integration scheme for the reaction step.
@@ -70,8 +79,9 @@ impl std::fmt::Display for Scheme {
     }
 }
 
-/// A cell model of cardiac excitation, evaluated on batches of cells.
-pub trait IonicModel: Send + Sync {
+/// A cell model of cardiac excitation, evaluated on batches of cells whose state is in
+/// the float type `T` (`f64` by default; see the module docs).
+pub trait IonicModel<T: Real = f64>: Send + Sync {
     /// Short name (for messages and output metadata).
     fn name(&self) -> &str;
 
@@ -84,11 +94,11 @@ pub trait IonicModel: Send + Sync {
     }
 
     /// Resting potential and resting values of the other state variables.
-    fn resting_state(&self) -> (f64, Vec<f64>);
+    fn resting_state(&self) -> (T, Vec<T>);
 
     /// Reaction rates of one cell: returns `f_v(v, s)` (so that `dv/dt = f_v + source`)
     /// and writes `ds/dt` into `dstates` (length `n_states()`).
-    fn rates(&self, v: f64, states: &[f64], dstates: &mut [f64]) -> f64;
+    fn rates(&self, v: T, states: &[T], dstates: &mut [T]) -> T;
 
     /// Whether [`IonicModel::step`] implements `scheme`. Steppers check this once, at
     /// construction. The default supports [`Scheme::ExplicitEuler`] only.
@@ -96,7 +106,8 @@ pub trait IonicModel: Send + Sync {
         scheme == Scheme::ExplicitEuler
     }
 
-    /// Checks, once before a run, that `scheme` with time step `dt` is admissible: the
+    /// Checks, once before a run, that `scheme` with time step `dt` (in `f64`, rounded
+    /// to `T` by the steppers) is admissible: the
     /// model supports the scheme and `dt` is finite and positive. Models add their own
     /// conditions (e.g. a positive denominator of a semi-implicit step).
     ///
@@ -122,11 +133,11 @@ pub trait IonicModel: Send + Sync {
     fn step(
         &self,
         scheme: Scheme,
-        dt: f64,
-        v: &[f64],
-        source: &[f64],
-        states: &mut [f64],
-        v_new: &mut [f64],
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
     ) {
         debug_assert!(self.supports(scheme));
         explicit_euler_step(self, dt, v, source, states, v_new);
@@ -135,21 +146,21 @@ pub trait IonicModel: Send + Sync {
 
 /// Forward Euler for any model, through its [`IonicModel::rates`]:
 /// `v' = v + dt (f_v + source)`, `s' = s + dt ds/dt`.
-pub fn explicit_euler_step<M: IonicModel + ?Sized>(
+pub fn explicit_euler_step<T: Real, M: IonicModel<T> + ?Sized>(
     model: &M,
-    dt: f64,
-    v: &[f64],
-    source: &[f64],
-    states: &mut [f64],
-    v_new: &mut [f64],
+    dt: T,
+    v: &[T],
+    source: &[T],
+    states: &mut [T],
+    v_new: &mut [T],
 ) {
     let ns = model.n_states();
-    let mut ds = vec![0.0; ns];
+    let mut ds = vec![T::zero(); ns];
     for (c, ((&vc, &src), vn)) in v.iter().zip(source).zip(v_new.iter_mut()).enumerate() {
         let s = &mut states[c * ns..(c + 1) * ns];
         let fv = model.rates(vc, s, &mut ds);
         *vn = vc + dt * (fv + src);
-        for (si, dsi) in s.iter_mut().zip(&ds) {
+        for (si, &dsi) in s.iter_mut().zip(&ds) {
             *si += dt * dsi;
         }
     }

@@ -1,0 +1,113 @@
+//! The floating-point types the rigid electrical path runs in: `f64` (the default
+//! everywhere) and `f32`.
+//!
+//! [`Real`] is [`num_traits::Float`] (arithmetic, fused multiply–add, `sqrt`, ...)
+//! plus what the vector kernels need per type: the conversions at the `f64` boundary of
+//! the crate, the default subnormal flush threshold of the ionic kernels, and the seed
+//! and Newton-step count of the division-free reciprocal. It is sealed: implemented for
+//! `f32` and `f64` only.
+//!
+//! Generic over `T: Real` (with `T = f64` as default type parameter): the ionic models
+//! ([`crate::ionic::IonicModel`], [`crate::ionic::AlievPanfilov`]), the 5-point
+//! diffusion ([`crate::fd::ConstantDiagonal`], [`crate::fd::DiffusionOperator`]) and
+//! the tissue stepper ([`crate::electrics::TissueStepper`],
+//! [`crate::electrics::TissueState`]). Everything else — time, parameters, the
+//! `TensorDiffusion` of a deformed tissue, the mechanics and the coupled stepper,
+//! observables and files — is `f64` only. `f32` halves the memory traffic and doubles
+//! the SIMD lanes of the semi-implicit Aliev–Panfilov kernel (see `docs/electrics.md`
+//! for its speed and accuracy).
+
+use std::fmt::{Debug, Display};
+use std::iter::Sum;
+
+use num_traits::{Float, NumAssignOps};
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f32 {}
+    impl Sealed for f64 {}
+}
+
+/// A floating-point type of the rigid electrical path (`f32` or `f64`; sealed).
+pub trait Real:
+    Float + NumAssignOps + Default + Debug + Display + Sum + Send + Sync + 'static + sealed::Sealed
+{
+    /// `"f32"` or `"f64"` (for messages and output metadata).
+    const NAME: &'static str;
+
+    /// Default flush-to-zero threshold of the ionic kernels: new values below it in
+    /// magnitude are set to zero, so that subnormal numbers (about a hundred times
+    /// slower on x86) never appear. Chosen so that the product of two stored values
+    /// stays normal: `f64` `1e-150` (`1e-300 > 2.2e-308`), `f32` `1e-18`
+    /// (`1e-36 > 1.18e-38`). Both are far below the round-off of `O(1)` values.
+    const DEFAULT_FLUSH_BELOW: Self;
+
+    /// Largest accepted flush threshold: `f64` `1e-100`, `f32` `1e-15` (a threshold
+    /// must only remove values far below the round-off of `O(1)` values).
+    const MAX_FLUSH_BELOW: f64;
+
+    /// Newton steps `y <- y + y (1 - x y)` after [`Real::recip_seed`] that bring the
+    /// division-free reciprocal within one ulp: the seed error `0.0506` squares to
+    /// `2.6e-3, 6.5e-6, 4.2e-11, 1.8e-21`, so `f32` (half-ulp `6.0e-8`) needs 3 and
+    /// `f64` (half-ulp `1.1e-16`) needs 4.
+    const RECIP_NEWTON_STEPS: usize;
+
+    /// The nearest value of this type to `x` (rounding; `f64` is the identity).
+    fn narrow(x: f64) -> Self;
+
+    /// The exact `f64` value of `self`.
+    fn widen(self) -> f64;
+
+    /// The exponent-negating bit trick `bits^-1(M - bits(x))`: an approximation of
+    /// `1 / x` within `|x y0 - 1| <= 0.0506` for every normal `x` whose seed is normal
+    /// (`|x| < 2^125` in `f32`, `2^1021` in `f64`; `M` per type, with the sign carried
+    /// through the wrapping subtraction).
+    fn recip_seed(self) -> Self;
+}
+
+impl Real for f64 {
+    const NAME: &'static str = "f64";
+    const DEFAULT_FLUSH_BELOW: f64 = 1e-150;
+    const MAX_FLUSH_BELOW: f64 = 1e-100;
+    const RECIP_NEWTON_STEPS: usize = 4;
+
+    #[inline(always)]
+    fn narrow(x: f64) -> f64 {
+        x
+    }
+
+    #[inline(always)]
+    fn widen(self) -> f64 {
+        self
+    }
+
+    /// `M = 0x7FDE_6238_22FC_16E6`, error `<= 0.05061`.
+    #[inline(always)]
+    fn recip_seed(self) -> f64 {
+        f64::from_bits(0x7FDE_6238_22FC_16E6_u64.wrapping_sub(self.to_bits()))
+    }
+}
+
+impl Real for f32 {
+    const NAME: &'static str = "f32";
+    const DEFAULT_FLUSH_BELOW: f32 = 1e-18;
+    const MAX_FLUSH_BELOW: f64 = 1e-15;
+    const RECIP_NEWTON_STEPS: usize = 3;
+
+    #[inline(always)]
+    fn narrow(x: f64) -> f32 {
+        x as f32
+    }
+
+    #[inline(always)]
+    fn widen(self) -> f64 {
+        f64::from(self)
+    }
+
+    /// `M = 0x7EF3_11C2`, error `<= 0.05052` (measured over every mantissa of a binade;
+    /// marginally better than the classic `0x7EF311C3` among the constants tried).
+    #[inline(always)]
+    fn recip_seed(self) -> f32 {
+        f32::from_bits(0x7EF3_11C2_u32.wrapping_sub(self.to_bits()))
+    }
+}
