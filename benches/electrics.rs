@@ -4,13 +4,14 @@
 //! broken-wave protocol run to `t = 40` (past the break), so fronts, refractory tails and
 //! resting tissue are all present, as in the paper's runs.
 //!
-//! - `rigid_step`: one step of the rigid pre-run (5-point diffusion, no source);
+//! - `rigid_step`: one step of the rigid pre-run (5-point diffusion, no source), in
+//!   `f64` and (`semi-implicit-f32/200`) in `f32` from the same start rounded;
 //! - `tensor_step`: one step as in a coupled run, the 9-point `TensorDiffusion` of a
 //!   deformed tissue (`K = J F^-1 D F^-T` for a uniform stretch plus a smooth
 //!   perturbation) and the stretch-activated current `SacSource` of the same
 //!   deformation; also the refill of that operator (`update_from_nodal`), done once per
 //!   mechanics interval;
-//! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row.
+//! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row, `f64` and `f32`.
 
 use std::hint::black_box;
 
@@ -19,7 +20,7 @@ use cardiomech::electrics::protocol::Prerun;
 use cardiomech::electrics::{NoSource, TissueStepper};
 use cardiomech::fd::TensorDiffusion;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
-use cardiomech::Grid;
+use cardiomech::{Grid, Real};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 fn rigid_step(c: &mut Criterion) {
@@ -39,6 +40,15 @@ fn rigid_step(c: &mut Criterion) {
             let mut state = prerun.run().unwrap();
             let mut stepper = prerun.stepper().unwrap();
             group.throughput(Throughput::Elements((n * n) as u64));
+            if scheme == Scheme::SemiImplicit && n == 200 {
+                let mut state = state.to_precision::<f32>().unwrap();
+                let model = prerun.model.to_precision::<f32>();
+                let diffusion = stepper.diffusion().to_precision::<f32>();
+                let mut stepper = TissueStepper::try_new(model, diffusion, scheme, 0.02).unwrap();
+                group.bench_function(BenchmarkId::new("semi-implicit-f32", n), |b| {
+                    b.iter(|| stepper.step_with(black_box(&mut state), &NoSource).unwrap())
+                });
+            }
             group.bench_function(BenchmarkId::new(scheme.name(), n), |b| {
                 b.iter(|| stepper.step_with(black_box(&mut state), &NoSource).unwrap())
             });
@@ -118,23 +128,36 @@ fn tensor_step(c: &mut Criterion) {
     group.finish();
 }
 
-fn ap_kernel(c: &mut Criterion) {
+/// The kernel alone in precision `T` on one row of `v in [0, 1.1)`, `w in [0, 2)`; the
+/// `f64` ids are the plain scheme names.
+fn ap_kernel_in<T: Real>(c: &mut Criterion) {
     let n = 4096;
-    let model = AlievPanfilov::default();
-    let v: Vec<f64> = (0..n).map(|i| 1.1 * i as f64 / n as f64).collect();
-    let source = vec![0.0; n];
-    let mut w: Vec<f64> = (0..n)
-        .map(|i| 2.0 * ((i * 37) % n) as f64 / n as f64)
+    let model = AlievPanfilov::default().to_precision::<T>();
+    let at = |x: f64| T::narrow(x);
+    let v: Vec<T> = (0..n).map(|i| at(1.1 * i as f64 / n as f64)).collect();
+    let source = vec![T::zero(); n];
+    let mut w: Vec<T> = (0..n)
+        .map(|i| at(2.0 * ((i * 37) % n) as f64 / n as f64))
         .collect();
-    let mut v_new = vec![0.0; n];
+    let mut v_new = vec![T::zero(); n];
     let mut group = c.benchmark_group("ap_kernel_row");
     group.throughput(Throughput::Elements(n as u64));
+    let suffix = if T::NAME == "f64" {
+        String::new()
+    } else {
+        format!("-{}", T::NAME)
+    };
     for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
-        group.bench_function(scheme.name(), |b| {
-            b.iter(|| model.step(scheme, 0.02, black_box(&v), &source, &mut w, &mut v_new))
+        group.bench_function(format!("{}{suffix}", scheme.name()), |b| {
+            b.iter(|| model.step(scheme, at(0.02), black_box(&v), &source, &mut w, &mut v_new))
         });
     }
     group.finish();
+}
+
+fn ap_kernel(c: &mut Criterion) {
+    ap_kernel_in::<f64>(c);
+    ap_kernel_in::<f32>(c);
 }
 
 // criterion's HTML plots need plotters backends this crate does not enable (it builds

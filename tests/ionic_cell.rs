@@ -318,3 +318,42 @@ fn cell_runner_reports_bad_input_and_blow_up() {
         other => panic!("expected a blow-up, got {other:?}"),
     }
 }
+
+/// The `f32` kernels against the `f64` kernels from the same (exactly representable)
+/// inputs, over the ranges of the rearranged-kernel unit test: the difference is the
+/// `f32` round-off of the step, a few `f32` ulps (`2^-23 = 1.2e-7`) relative to the value
+/// (or to `1e-3` for values near zero, where the absolute round-off of the O(1) terms
+/// dominates).
+#[test]
+fn f32_kernels_agree_with_f64_to_a_few_f32_ulps() {
+    let m64 = AlievPanfilov::default();
+    let m32 = m64.to_precision::<f32>();
+    let ulp = f64::from(f32::EPSILON);
+    let mut worst = [0.0_f64; 4];
+    for &v in &[-0.01, 0.0, 1e-3, 0.1, 0.15, 0.5, 0.9, 1.0, 1.1] {
+        for &w in &[0.0, 1e-4, 0.3, 1.0, 2.5] {
+            for &s in &[-0.5, 0.0, 0.7] {
+                let (v, w, s, dt) = (v as f32, w as f32, s as f32, 0.02_f32);
+                let wide = |x: f32| f64::from(x);
+                let exact = [
+                    m64.semi_implicit_cell(wide(dt), wide(v), wide(w), wide(s)),
+                    m64.explicit_euler_cell(wide(dt), wide(v), wide(w), wide(s)),
+                ];
+                let single = [
+                    m32.semi_implicit_cell(dt, v, w, s),
+                    m32.explicit_euler_cell(dt, v, w, s),
+                ];
+                for (k, ((e_v, e_w), (s_v, s_w))) in exact.into_iter().zip(single).enumerate() {
+                    let rel = |e: f64, x: f32| (wide(x) - e).abs() / (e.abs().max(1e-3) * ulp);
+                    worst[2 * k] = worst[2 * k].max(rel(e_v, s_v));
+                    worst[2 * k + 1] = worst[2 * k + 1].max(rel(e_w, s_w));
+                }
+            }
+        }
+    }
+    println!(
+        "f32 vs f64, in f32 ulps: semi-implicit v {:.2} w {:.2}, euler v {:.2} w {:.2}",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+    assert!(worst.iter().all(|&u| u <= 8.0), "{worst:?}");
+}

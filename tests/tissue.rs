@@ -2,7 +2,7 @@
 //! the spiral protocols.
 
 use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Region, Segments};
-use cardiomech::electrics::{Source, TissueState, TissueStepper};
+use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
 use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
@@ -302,4 +302,63 @@ fn broken_wave_persists_and_literal_dies_out_by_t600() {
     let max_v = literal.v().iter().copied().fold(f64::MIN, f64::max);
     println!("literal at T = 600: max v {max_v}");
     assert!(max_v < 0.1);
+}
+
+/// The `f32` path from the `f64` broken-wave start rounded to `f32`: bitwise independent
+/// of the thread count, and close to the `f64` run after 500 steps (`t = 10`, the front
+/// has moved about 10 nodes).
+#[test]
+fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
+    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let start = small_protocol(20.0)
+        .initial_state(&grid, &AlievPanfilov::default())
+        .unwrap();
+    let run = |threads: usize, single: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let st = stepper(grid, Scheme::SemiImplicit);
+            if single {
+                let model = st.model().to_precision::<f32>();
+                let d = st.diffusion().to_precision::<f32>();
+                let mut st = TissueStepper::try_new(model, d, Scheme::SemiImplicit, 0.02).unwrap();
+                let mut s = start.to_precision::<f32>().unwrap();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s.to_precision::<f64>().unwrap()
+            } else {
+                let mut st = st;
+                let mut s = start.clone();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s
+            }
+        })
+    };
+    let (one, two, exact) = (run(1, true), run(2, true), run(1, false));
+    assert_eq!(one, two, "f32: 1 and 2 threads");
+    assert!(exact.v().iter().any(|&v| v > 0.5), "a wave is present");
+    let max_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (dv, dw) = (
+        max_diff(one.v(), exact.v()),
+        max_diff(one.states(), exact.states()),
+    );
+    println!("f32 vs f64 after 500 steps: max |dv| = {dv:e}, max |dw| = {dw:e}");
+    // bound: the f32 kernel is within 4 f32 ulps of the f64 one per step (measured
+    // 2.2 in tests/ionic_cell.rs), and these errors at most add up linearly over the
+    // 500 steps, relative to the largest value of each field
+    let linear = |field: &[f64]| {
+        let scale = field.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        500.0 * 4.0 * f64::from(f32::EPSILON) * scale
+    };
+    let (bound_v, bound_w) = (linear(exact.v()), linear(exact.states()));
+    assert!(
+        dv < bound_v && dw < bound_w,
+        "{dv} > {bound_v} or {dw} > {bound_w}"
+    );
 }

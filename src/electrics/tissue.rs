@@ -512,7 +512,10 @@ fn all_bounded<T: Real>(values: &[T]) -> bool {
     values.iter().fold(true, |ok, x| ok & (x.abs() <= bound))
 }
 
-fn check_stability<T: Real, D: DiffusionOperator<T> + ?Sized>(diffusion: &D, dt: f64) -> Result<()> {
+fn check_stability<T: Real, D: DiffusionOperator<T> + ?Sized>(
+    diffusion: &D,
+    dt: f64,
+) -> Result<()> {
     let limit = diffusion.stable_dt();
     if dt <= limit {
         Ok(())

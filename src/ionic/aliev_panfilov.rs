@@ -185,7 +185,9 @@ impl<T: Real> TryFrom<Parameters> for AlievPanfilov<T> {
             mu2: p.mu2,
         }
         .validated()?;
-        let flush_below = p.flush_below.map_or(Ok(T::DEFAULT_FLUSH_BELOW), flush_threshold)?;
+        let flush_below = p
+            .flush_below
+            .map_or(Ok(T::DEFAULT_FLUSH_BELOW), flush_threshold)?;
         Ok(Self { rates, flush_below })
     }
 }
@@ -416,7 +418,10 @@ impl<T: Real> Coefficients<T> {
         let x = qb + qb.mul_add(qb, -qa4 * qc).max(T::zero()).sqrt();
         let r = division_free::recip(den * x);
         let minus_two = -(one + one);
-        (self.flush(num * x * r), self.flush(minus_two * qc * den * r))
+        (
+            self.flush(num * x * r),
+            self.flush(minus_two * qc * den * r),
+        )
     }
 
     /// Forward Euler on both variables, old values on the right-hand side; the divide of
@@ -555,6 +560,26 @@ mod tests {
         assert!(v > 0.0 && v < 1e-151);
         let (v, _) = m.semi_implicit_cell(0.02, 1e-140, 0.0, 0.0);
         assert_eq!(v, raw.semi_implicit_cell(0.02, 1e-140, 0.0, 0.0).0);
+    }
+
+    #[test]
+    fn f32_flush_threshold_keeps_products_normal() {
+        let m = AlievPanfilov::default().to_precision::<f32>();
+        assert_eq!(m.flush_below(), 1e-18);
+        // a product of two values at the threshold is still a normal f32
+        assert!((m.flush_below() * m.flush_below()).is_normal());
+        assert_eq!(m.semi_implicit_cell(0.02, 1e-19, 1e-19, 0.0), (0.0, 0.0));
+        let (v, _) = m.semi_implicit_cell(0.02, 1e-17, 0.0, 0.0);
+        assert!(v > 0.0 && v.is_normal());
+        assert!(
+            m.with_flush_below(1e-150).is_err(),
+            "below f32's normal range"
+        );
+        assert!(m.with_flush_below(1e-14).is_err(), "above f32's maximum");
+        assert_eq!(m.with_flush_below(1e-16).unwrap().flush_below(), 1e-16);
+        assert_eq!(m.with_flush_below(0.0).unwrap().flush_below(), 0.0);
+        let back: AlievPanfilov = m.to_precision();
+        assert_eq!(back, AlievPanfilov::default());
     }
 
     #[test]
