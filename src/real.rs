@@ -21,6 +21,9 @@ use std::fmt::{Debug, Display};
 use std::iter::Sum;
 
 use num_traits::{Float, NumAssignOps};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
 
 mod sealed {
     pub trait Sealed {}
@@ -109,5 +112,53 @@ impl Real for f32 {
     #[inline(always)]
     fn recip_seed(self) -> f32 {
         f32::from_bits(0x7EF3_11C2_u32.wrapping_sub(self.to_bits()))
+    }
+}
+
+/// A choice of [`Real`] at run time (configuration key `precision`, CLI
+/// `--precision`): `"f64"` (default) or `"f32"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// Double precision.
+    #[default]
+    F64,
+    /// Single precision.
+    F32,
+}
+
+impl Precision {
+    /// `"f64"` or `"f32"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => f64::NAME,
+            Precision::F32 => f32::NAME,
+        }
+    }
+
+    /// Whether this is the default, `f64` (to leave it out of serialised configurations).
+    pub fn is_f64(&self) -> bool {
+        *self == Precision::F64
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = Error;
+
+    /// Parses `"f64"` or `"f32"`.
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "f64" => Ok(Precision::F64),
+            "f32" => Ok(Precision::F32),
+            other => Err(Error::Config(format!(
+                "unknown precision `{other}` (expected f64 or f32)"
+            ))),
+        }
     }
 }

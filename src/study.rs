@@ -18,14 +18,16 @@ use crate::coupled::{
 };
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
 use crate::electrics::protocol::Prerun;
-use crate::electrics::tissue::TissueState;
+use crate::electrics::tissue::{TissueState, TissueStepper};
 use crate::error::{Error, Result};
+use crate::fd::ConstantDiagonal;
 use crate::fibres::FibreField;
 use crate::grid::Grid;
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
 use crate::ionic::{AlievPanfilov, IonicModel};
 use crate::kinematics::LinearActivation;
 use crate::mechanics::MechanicsConfig;
+use crate::real::{Precision, Real};
 
 /// The whole configuration of a study (TOML; `cardiomech config --print-default`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -215,15 +217,11 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
     let grid = config.electrics.grid;
     let probe = config.output.probes.first().copied().unwrap_or([0.0, 0.0]);
     let node = nearest_node(&grid, probe);
-    let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
-    let mut stepper = config.electrics.stepper()?;
-    let mut window = state.clone();
-    upstrokes.push(window.t(), window.v()[node])?;
-    let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
-    for _ in 0..steps {
-        stepper.step(&mut window)?;
-        upstrokes.push(window.t(), window.v()[node])?;
-    }
+    let prerun = &config.electrics;
+    let period = match prerun.precision {
+        Precision::F64 => probe_period(prerun.stepper_in::<f64>()?, state.clone(), node)?,
+        Precision::F32 => probe_period(prerun.stepper_in::<f32>()?, state.to_precision()?, node)?,
+    };
     let lambda = wavelengths(&grid, state.v(), 0.5)?;
     let mut singularities =
         PhaseSingularities::try_new(grid, PhaseSingularities::DEFAULT_REFERENCE)?;
@@ -232,7 +230,7 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         .to_vec();
     Ok(InitSummary {
         t: state.t(),
-        period: upstrokes.period(),
+        period,
         wavelength_x: lambda.x,
         wavelength_y: lambda.y,
         tips: tips.iter().map(|t| t.position).collect(),
@@ -240,6 +238,23 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         probe,
         seconds,
     })
+}
+
+/// The rotation period at `node` over [`PERIOD_WINDOW`] after `window`, stepped in the
+/// pre-run's precision `T`.
+fn probe_period<T: Real>(
+    mut stepper: TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>,
+    mut window: TissueState<T>,
+    node: usize,
+) -> Result<Option<f64>> {
+    let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
+    upstrokes.push(window.t(), window.v()[node].widen())?;
+    let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
+    for _ in 0..steps {
+        stepper.step(&mut window)?;
+        upstrokes.push(window.t(), window.v()[node].widen())?;
+    }
+    Ok(upstrokes.period())
 }
 
 /// What `run` reports (`summary.json`).

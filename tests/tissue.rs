@@ -6,6 +6,7 @@ use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
 use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::real::Precision;
 use cardiomech::{Error, Grid};
 
 /// SAC with a stretch that varies over the grid (a stand-in for the coupled run).
@@ -360,5 +361,41 @@ fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
     assert!(
         dv < bound_v && dw < bound_w,
         "{dv} > {bound_v} or {dw} > {bound_w}"
+    );
+}
+
+/// `[electrics] precision = "f32"`: parsed, left out of the serialised default (so the
+/// cache key of existing `f64` configurations is unchanged), and the pre-run then takes
+/// the `f32` path (its result differs from the `f64` run by round-off only).
+#[test]
+fn prerun_precision_key_selects_the_f32_path() {
+    let parsed: Prerun = toml::from_str("precision = \"f32\"").unwrap();
+    assert_eq!(parsed.precision, Precision::F32);
+    assert!(toml::from_str::<Prerun>("precision = \"f16\"").is_err());
+    assert!(!toml::to_string(&Prerun::default())
+        .unwrap()
+        .contains("precision"));
+    let base = Prerun {
+        grid: Grid::try_new(64, 64, 1.0, [-32.0, -32.0]).unwrap(),
+        protocol: small_protocol(20.0),
+        t_end: 10.0,
+        ..Prerun::default()
+    };
+    let single = Prerun {
+        precision: Precision::F32,
+        ..base
+    };
+    let (s32, s64) = (single.run().unwrap(), base.run().unwrap());
+    assert_eq!(s32, base.run_in::<f32>().unwrap().to_precision().unwrap());
+    let dv = s32
+        .v()
+        .iter()
+        .zip(s64.v())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // 500 steps: the linear-accumulation bound of the test above (|v| <= 1)
+    assert!(
+        dv > 0.0 && dv < 500.0 * 4.0 * f64::from(f32::EPSILON),
+        "{dv}"
     );
 }

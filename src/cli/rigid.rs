@@ -8,6 +8,7 @@ use cardiomech::electrics::{NoSource, TissueState, TissueStepper};
 use cardiomech::fd::ConstantDiagonal;
 use cardiomech::io::npy;
 use cardiomech::ionic::AlievPanfilov;
+use cardiomech::real::Precision;
 use cardiomech::{Error, Grid, Real, Result};
 
 use super::cell::SchemeArg;
@@ -54,19 +55,10 @@ pub struct Args {
     /// Output directory for `v.npy` and `w.npy`.
     #[arg(long)]
     pub out: PathBuf,
-    /// Float type of the computation: the inputs are rounded to it once, the outputs
-    /// written back as float64.
-    #[arg(long, value_enum, default_value_t = Precision::F64)]
+    /// Float type of the computation, f64 or f32: the inputs are rounded to it once,
+    /// the outputs written back as float64.
+    #[arg(long, default_value_t = Precision::F64)]
     pub precision: Precision,
-}
-
-/// Float type of a run.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Precision {
-    /// Double precision (the default).
-    F64,
-    /// Single precision: twice the SIMD lanes of the ionic kernel.
-    F32,
 }
 
 /// A 2D field read from NPY, in the crate's layout.
@@ -165,20 +157,21 @@ pub fn run(args: Args) -> Result<()> {
         });
     }
     let grid = Grid::try_new(v.nx, v.ny, args.h, [0.0, 0.0])?;
-    let (run, precision) = match args.precision {
-        Precision::F64 => (timed_run::<f64>(&args, grid, v.data, w.data)?, f64::NAME),
-        Precision::F32 => (timed_run::<f32>(&args, grid, v.data, w.data)?, f32::NAME),
+    let run = match args.precision {
+        Precision::F64 => timed_run::<f64>(&args, grid, v.data, w.data)?,
+        Precision::F32 => timed_run::<f32>(&args, grid, v.data, w.data)?,
     };
     std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
     write_field(args.out.join("v.npy"), &grid, &run.v, args.peer_layout)?;
     write_field(args.out.join("w.npy"), &grid, &run.w, args.peer_layout)?;
     let updates = (grid.len() * args.steps) as f64;
     println!(
-        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{precision}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
+        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
         grid.nx(),
         grid.ny(),
         args.steps,
         cardiomech::ionic::Scheme::from(args.scheme),
+        args.precision,
         run.threads,
         run.seconds,
         updates / run.seconds,

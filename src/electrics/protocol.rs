@@ -26,6 +26,7 @@ use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
 use crate::fd::{ConstantDiagonal, DiffusionOperator};
 use crate::grid::Grid;
 use crate::ionic::{AlievPanfilov, IonicModel, Scheme};
+use crate::real::{Precision, Real};
 
 /// A half-open box `[x[0], x[1]) x [y[0], y[1])` in material coordinates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -134,7 +135,7 @@ impl Default for Protocol {
     }
 }
 
-fn recovery_index<M: IonicModel + ?Sized>(model: &M) -> Result<usize> {
+fn recovery_index<T: Real, M: IonicModel<T> + ?Sized>(model: &M) -> Result<usize> {
     model
         .state_names()
         .iter()
@@ -155,7 +156,11 @@ impl Segments {
     }
 
     /// Resting tissue with the excited and refractory segments laid down, `t = 0`.
-    fn initial_state<M: IonicModel + ?Sized>(&self, grid: &Grid, model: &M) -> Result<TissueState> {
+    fn initial_state<T: Real, M: IonicModel<T> + ?Sized>(
+        &self,
+        grid: &Grid,
+        model: &M,
+    ) -> Result<TissueState<T>> {
         self.validate()?;
         let w = recovery_index(model)?;
         let ns = model.n_states();
@@ -163,13 +168,13 @@ impl Segments {
         for (c, v) in state.v_mut().iter_mut().enumerate() {
             let (i, j) = grid.ij(c);
             if self.excited.contains(grid.coords(i, j)) {
-                *v = 1.0;
+                *v = T::one();
             }
         }
         for (c, s) in state.states_mut().chunks_exact_mut(ns).enumerate() {
             let (i, j) = grid.ij(c);
             if self.refractory.contains(grid.coords(i, j)) {
-                s[w] = self.w_r;
+                s[w] = T::narrow(self.w_r);
             }
         }
         Ok(state)
@@ -178,11 +183,11 @@ impl Segments {
 
 impl BrokenWave {
     /// Resets every node outside the keep box to the model's resting state.
-    pub fn apply_break<M: IonicModel + ?Sized>(
+    pub fn apply_break<T: Real, M: IonicModel<T> + ?Sized>(
         &self,
         grid: &Grid,
         model: &M,
-        state: &mut TissueState,
+        state: &mut TissueState<T>,
     ) {
         let (v_rest, s_rest) = model.resting_state();
         let ns = model.n_states();
@@ -204,11 +209,11 @@ impl Protocol {
     /// # Errors
     /// [`Error::Config`] if a region bound is NaN or the model has no state `w`;
     /// [`Error::InvalidParameter`] if `w_r` is not finite.
-    pub fn initial_state<M: IonicModel + ?Sized>(
+    pub fn initial_state<T: Real, M: IonicModel<T> + ?Sized>(
         &self,
         grid: &Grid,
         model: &M,
-    ) -> Result<TissueState> {
+    ) -> Result<TissueState<T>> {
         self.segments().initial_state(grid, model)
     }
 
@@ -226,11 +231,11 @@ impl Protocol {
     /// # Errors
     /// Those of [`Protocol::initial_state`] and of the stepper;
     /// [`Error::InvalidParameter`] for a negative or non-finite `t_end` or break time.
-    pub fn run<M: IonicModel, D: DiffusionOperator>(
+    pub fn run<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>>(
         &self,
-        stepper: &mut TissueStepper<M, D>,
+        stepper: &mut TissueStepper<M, D, T>,
         t_end: f64,
-    ) -> Result<TissueState> {
+    ) -> Result<TissueState<T>> {
         ensure_non_negative("t_end", t_end)?;
         let grid = *stepper.grid();
         let mut state = self.initial_state(&grid, stepper.model())?;
@@ -276,6 +281,11 @@ pub struct Prerun {
     pub protocol: Protocol,
     /// End of the pre-run.
     pub t_end: f64,
+    /// Float type of the fields during the pre-run (`"f64"` default, or `"f32"`); the
+    /// state is returned in `f64` either way. Left out of a serialised configuration
+    /// when `f64`.
+    #[serde(skip_serializing_if = "Precision::is_f64")]
+    pub precision: Precision,
 }
 
 impl Default for Prerun {
@@ -288,6 +298,7 @@ impl Default for Prerun {
             scheme: Scheme::SemiImplicit,
             protocol: Protocol::default(),
             t_end: 600.0,
+            precision: Precision::F64,
         }
     }
 }
@@ -299,18 +310,46 @@ impl Prerun {
     /// Those of [`ConstantDiagonal::try_new`] and [`TissueStepper::try_new`] (and a
     /// grid check, since a deserialized grid is not validated by serde).
     pub fn stepper(&self) -> Result<TissueStepper<AlievPanfilov, ConstantDiagonal>> {
+        self.stepper_in()
+    }
+
+    /// The stepper of this pre-run in precision `T` (whatever [`Prerun::precision`]
+    /// says; the model in `T` keeps the flush threshold of the configuration if it is
+    /// valid in `T`, else takes `T`'s default).
+    ///
+    /// # Errors
+    /// As [`Prerun::stepper`].
+    pub fn stepper_in<T: Real>(
+        &self,
+    ) -> Result<TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>> {
         let g = &self.grid;
         let grid = Grid::try_new(g.nx(), g.ny(), g.h(), g.origin())?;
         let [dxx, dyy] = self.conductivity;
-        let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?;
-        TissueStepper::try_new(self.model, diffusion, self.scheme, self.dt)
+        let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?.to_precision();
+        let model = self.model.to_precision::<T>();
+        let model = model
+            .with_flush_below(self.model.flush_below())
+            .unwrap_or(model);
+        TissueStepper::try_new(model, diffusion, self.scheme, self.dt)
     }
 
-    /// Runs the pre-run and returns the state at `t_end`.
+    /// Runs the pre-run in [`Prerun::precision`] and returns the state at `t_end`, in
+    /// `f64`.
     ///
     /// # Errors
     /// Those of [`Prerun::stepper`] and [`Protocol::run`].
     pub fn run(&self) -> Result<TissueState> {
-        self.protocol.run(&mut self.stepper()?, self.t_end)
+        match self.precision {
+            Precision::F64 => self.run_in::<f64>(),
+            Precision::F32 => self.run_in::<f32>()?.to_precision(),
+        }
+    }
+
+    /// Runs the pre-run in precision `T`.
+    ///
+    /// # Errors
+    /// As [`Prerun::run`].
+    pub fn run_in<T: Real>(&self) -> Result<TissueState<T>> {
+        self.protocol.run(&mut self.stepper_in::<T>()?, self.t_end)
     }
 }
