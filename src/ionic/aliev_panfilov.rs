@@ -35,9 +35,9 @@
 //!
 //! The roots are those of (30); only the rounding differs (a few ulps). The root runs
 //! on the divide unit, the reciprocal `r` is computed from multiply–adds only
-//! (`ionic::division_free`, private: bit-trick seed and four Newton steps in `f64`, three in
-//! `f32`, within one ulp), and
-//! the products and sums are fused multiply–adds: the divide unit and the FMA ports are
+//! (`ionic::division_free`, private: bit-trick seed and four Newton steps in `f64`, three
+//! in `f32`, within one ulp), and the products and sums are fused multiply–adds: the
+//! divide unit and the FMA ports are
 //! then about equally loaded (both on the divide unit, or both on the FMA ports, measured
 //! slower). Explicit Euler takes its one reciprocal, `1 / (mu2 + v)`, the same way.
 //!
