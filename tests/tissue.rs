@@ -2,10 +2,11 @@
 //! the spiral protocols.
 
 use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Region, Segments};
-use cardiomech::electrics::{Source, TissueState, TissueStepper};
+use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
 use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::real::Precision;
 use cardiomech::{Error, Grid};
 
 /// SAC with a stretch that varies over the grid (a stand-in for the coupled run).
@@ -302,4 +303,99 @@ fn broken_wave_persists_and_literal_dies_out_by_t600() {
     let max_v = literal.v().iter().copied().fold(f64::MIN, f64::max);
     println!("literal at T = 600: max v {max_v}");
     assert!(max_v < 0.1);
+}
+
+/// The `f32` path from the `f64` broken-wave start rounded to `f32`: bitwise independent
+/// of the thread count, and close to the `f64` run after 500 steps (`t = 10`, the front
+/// has moved about 10 nodes).
+#[test]
+fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
+    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let start = small_protocol(20.0)
+        .initial_state(&grid, &AlievPanfilov::default())
+        .unwrap();
+    let run = |threads: usize, single: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let st = stepper(grid, Scheme::SemiImplicit);
+            if single {
+                let model = st.model().to_precision::<f32>();
+                let d = st.diffusion().to_precision::<f32>();
+                let mut st = TissueStepper::try_new(model, d, Scheme::SemiImplicit, 0.02).unwrap();
+                let mut s = start.to_precision::<f32>().unwrap();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s.to_precision::<f64>().unwrap()
+            } else {
+                let mut st = st;
+                let mut s = start.clone();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s
+            }
+        })
+    };
+    let (one, two, exact) = (run(1, true), run(2, true), run(1, false));
+    assert_eq!(one, two, "f32: 1 and 2 threads");
+    assert!(exact.v().iter().any(|&v| v > 0.5), "a wave is present");
+    let max_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (dv, dw) = (
+        max_diff(one.v(), exact.v()),
+        max_diff(one.states(), exact.states()),
+    );
+    println!("f32 vs f64 after 500 steps: max |dv| = {dv:e}, max |dw| = {dw:e}");
+    // bound: the f32 kernel is within 4 f32 ulps of the f64 one per step (measured
+    // 2.2 in tests/ionic_cell.rs), and these errors at most add up linearly over the
+    // 500 steps, relative to the largest value of each field
+    let linear = |field: &[f64]| {
+        let scale = field.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        500.0 * 4.0 * f64::from(f32::EPSILON) * scale
+    };
+    let (bound_v, bound_w) = (linear(exact.v()), linear(exact.states()));
+    assert!(
+        dv < bound_v && dw < bound_w,
+        "{dv} > {bound_v} or {dw} > {bound_w}"
+    );
+}
+
+/// `[electrics] precision = "f32"`: parsed, left out of the serialised default (so the
+/// cache key of existing `f64` configurations is unchanged), and the pre-run then takes
+/// the `f32` path (its result differs from the `f64` run by round-off only).
+#[test]
+fn prerun_precision_key_selects_the_f32_path() {
+    let parsed: Prerun = toml::from_str("precision = \"f32\"").unwrap();
+    assert_eq!(parsed.precision, Precision::F32);
+    assert!(toml::from_str::<Prerun>("precision = \"f16\"").is_err());
+    assert!(!toml::to_string(&Prerun::default())
+        .unwrap()
+        .contains("precision"));
+    let base = Prerun {
+        grid: Grid::try_new(64, 64, 1.0, [-32.0, -32.0]).unwrap(),
+        protocol: small_protocol(20.0),
+        t_end: 10.0,
+        ..Prerun::default()
+    };
+    let single = Prerun {
+        precision: Precision::F32,
+        ..base
+    };
+    let (s32, s64) = (single.run().unwrap(), base.run().unwrap());
+    assert_eq!(s32, base.run_in::<f32>().unwrap().to_precision().unwrap());
+    let dv = s32
+        .v()
+        .iter()
+        .zip(s64.v())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // 500 steps: the linear-accumulation bound of the test above (|v| <= 1)
+    assert!(
+        dv > 0.0 && dv < 500.0 * 4.0 * f64::from(f32::EPSILON),
+        "{dv}"
+    );
 }
