@@ -457,3 +457,95 @@ fn nodal_fibres_on_the_mechanics_grid_match_the_uniform_field() {
         Err(Error::ShapeMismatch { .. })
     ));
 }
+
+/// A spiral activation (`beta = 0.2`) rotated by `step` radians per solve, as in a
+/// coupled run (one solve per time unit, period about 35).
+fn rotating_spiral(g: &Grid, step: usize) -> Vec<f64> {
+    let phase = step as f64 * TAU / 35.0;
+    cardiomech::mechanics::synthetic::spiral_potential(g, 0.4 * g.extent()[0], phase)
+        .iter()
+        .map(|v| -0.2 * v)
+        .collect()
+}
+
+fn paper_solver(g: Grid) -> QuasiStatic<PaperMaterial> {
+    QuasiStatic::try_new(
+        g,
+        PaperMaterial::paper(),
+        FibreField::paper(),
+        NewtonOptions::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn extrapolated_solves_start_closer_and_reach_the_same_equilibria() {
+    // the same sequence of activations solved from the last displacement and from the
+    // extrapolation 2 u_n - u_{n-1}: the extrapolation starts closer (smaller initial
+    // residual) at every step, and the equilibria agree to the Newton tolerance
+    // (strain residual 1e-9 on a tangent of condition ~ (n / 2 pi)^2)
+    let g = grid(48, 48);
+    let (mut warm, mut predicted) = (paper_solver(g), paper_solver(g));
+    let mut previous: Option<Vec<f64>> = None;
+    for step in 0..8 {
+        let gamma = rotating_spiral(&g, step);
+        warm.set_activation(&gamma).unwrap();
+        let warm_start = warm.solve().unwrap().residual_norms[0];
+        predicted.set_activation(&gamma).unwrap();
+        let last = predicted.displacement().to_vec();
+        let report = match &previous {
+            Some(p) => predicted.solve_extrapolated(p).unwrap(),
+            None => predicted.solve().unwrap(),
+        };
+        assert!(report.converged && report.residual() <= 1e-9);
+        if previous.is_some() {
+            let start = report.residual_norms[0];
+            assert!(start < warm_start, "step {step}: {start} vs {warm_start}");
+        }
+        // from the second solve on, `last` is an equilibrium (the first started at rest)
+        previous = (step > 0).then_some(last);
+        let scale = warm
+            .displacement()
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = warm
+            .displacement()
+            .iter()
+            .zip(predicted.displacement())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            scale > 0.1 && diff <= 1e-6 * scale,
+            "step {step}: {diff} vs {scale}"
+        );
+    }
+}
+
+#[test]
+fn a_failed_extrapolation_falls_back_to_the_last_displacement() {
+    let g = grid(12, 12);
+    let gamma = rotating_spiral(&g, 0);
+    let mut plain = paper_solver(g);
+    plain.set_activation(&gamma).unwrap();
+    plain.solve().unwrap();
+    // from rest, a `previous` that jumps node (5, 7) past its neighbour: the
+    // extrapolation inverts an element, so the solve restarts from u = 0
+    let mut mech = paper_solver(g);
+    mech.set_activation(&gamma).unwrap();
+    let mut previous = vec![0.0; 2 * g.len()];
+    previous[2 * g.idx(5, 7)] = -1.5 * g.h();
+    let report = mech.solve_extrapolated(&previous).unwrap();
+    assert!(report.converged);
+    assert_eq!(mech.displacement(), plain.displacement());
+    assert!(matches!(
+        mech.solve_extrapolated(&previous[1..]),
+        Err(Error::ShapeMismatch {
+            what: "previous displacement",
+            ..
+        })
+    ));
+    previous[3] = f64::NAN;
+    assert!(matches!(
+        mech.solve_extrapolated(&previous),
+        Err(Error::NonFinite { .. })
+    ));
+}

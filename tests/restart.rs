@@ -70,6 +70,11 @@ fn assert_bitwise_equal(a: &CoupledState, b: &CoupledState) {
         "ionic states"
     );
     assert_eq!(bits(&a.displacement), bits(&b.displacement), "displacement");
+    assert_eq!(
+        a.previous_displacement.as_deref().map(bits),
+        b.previous_displacement.as_deref().map(bits),
+        "previous displacement"
+    );
 }
 
 #[test]
@@ -124,6 +129,44 @@ fn coupled_state_restarts_bitwise_from_a_checkpoint_on_disk() {
 }
 
 #[test]
+fn a_checkpoint_without_the_previous_displacement_continues_from_the_last_one() {
+    // a checkpoint of a version without the predictor: the next solve starts from
+    // `displacement` and the one after extrapolates again; the run goes on and reaches
+    // the uninterrupted run's state to the Newton tolerance (not bitwise)
+    let config = small_config();
+    let (_, init) = init_dir();
+    let mut straight = stepper(&config);
+    let mut reference = straight.state_from(init.clone());
+    straight.run(&mut reference, 12, &mut []).unwrap();
+    let mut first = stepper(&config);
+    let mut state = first.state_from(init.clone());
+    first.run(&mut state, 6, &mut []).unwrap();
+    assert!(state.previous_displacement.is_some());
+    let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
+    let mut chk = state.to_checkpoint(meta);
+    chk.arrays
+        .retain(|(name, _)| name != "previous_displacement");
+    let mut second = stepper(&config);
+    let mut resumed =
+        CoupledState::from_checkpoint(&chk, second.grid(), second.mechanics_grid(), second.ionic())
+            .unwrap();
+    assert_eq!(resumed.previous_displacement, None);
+    second.resume(&resumed).unwrap();
+    second.run(&mut resumed, 12, &mut []).unwrap();
+    assert!(resumed.previous_displacement.is_some());
+    let scale = reference
+        .displacement
+        .iter()
+        .fold(0.0f64, |m, u| m.max(u.abs()));
+    let diff = reference
+        .displacement
+        .iter()
+        .zip(&resumed.displacement)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(diff <= 1e-6 * scale, "{diff} vs {scale}");
+}
+
+#[test]
 fn a_state_that_does_not_fit_is_refused() {
     let config = small_config();
     let (_, init) = init_dir();
@@ -134,6 +177,15 @@ fn a_state_that_does_not_fit_is_refused() {
         s.resume(&state),
         Err(cardiomech::Error::ShapeMismatch {
             what: "displacement",
+            ..
+        })
+    ));
+    let mut state = s.state_from(init.clone());
+    state.previous_displacement = Some(vec![0.0; 3]);
+    assert!(matches!(
+        s.resume(&state),
+        Err(cardiomech::Error::ShapeMismatch {
+            what: "previous displacement",
             ..
         })
     ));

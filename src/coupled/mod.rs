@@ -8,9 +8,10 @@
 //! `J F^-1 D F^-T` and the SAC conductance, then run the electrical steps of the interval.
 //! [`CoupledStepper::run`] repeats it and hands every sample to [`Observer`]s.
 //!
-//! The full state is [`CoupledState`] (time, `v`, ionic states, displacement, intervals
-//! done): the mechanics solve is a deterministic function of the activation and the
-//! warm start, and the conduction tensor and SAC conductance are recomputed from the
+//! The full state is [`CoupledState`] (time, `v`, ionic states, the last two
+//! displacements, intervals done): the mechanics solve is a deterministic function of
+//! the activation and its initial guess (extrapolated from the last two displacements),
+//! and the conduction tensor and SAC conductance are recomputed from the
 //! solve at the start of every interval, so a run continued from a saved
 //! [`CoupledState`] (through [`CoupledState::to_checkpoint`] /
 //! [`CoupledState::from_checkpoint`] and [`CoupledStepper::resume`]) is bitwise
@@ -83,9 +84,12 @@ impl Stepping {
 pub struct CoupledState {
     /// Time, potential and ionic states on the electrical grid.
     pub tissue: TissueState,
-    /// Displacement on the mechanics grid, interleaved `[u_X, u_Y]` per node (the warm
-    /// start of the next solve).
+    /// Displacement on the mechanics grid, interleaved `[u_X, u_Y]` per node.
     pub displacement: Vec<f64>,
+    /// The displacement of the solve before the last one, once there were two: the
+    /// next solve starts from the extrapolation `2 displacement - previous_displacement`
+    /// ([`QuasiStatic::solve_extrapolated`]), the first two from `displacement`.
+    pub previous_displacement: Option<Vec<f64>>,
     /// Mechanics intervals completed.
     pub intervals: u64,
 }
@@ -93,21 +97,28 @@ pub struct CoupledState {
 impl CoupledState {
     /// The state as a checkpoint (`docs/outputs.md`): metadata `meta` with its time and
     /// step set to the state's time and intervals, and the arrays `v`, `states`
-    /// (cell-major) and `displacement` (interleaved).
+    /// (cell-major), `displacement` and, if any, `previous_displacement` (interleaved).
     pub fn to_checkpoint(&self, meta: Metadata) -> Checkpoint {
         let meta = Metadata {
             time: self.tissue.t(),
             step: self.intervals,
             ..meta
         };
-        Checkpoint::new(meta)
+        let chk = Checkpoint::new(meta)
             .with_array("v", self.tissue.v().to_vec())
             .with_array("states", self.tissue.states().to_vec())
-            .with_array("displacement", self.displacement.clone())
+            .with_array("displacement", self.displacement.clone());
+        match &self.previous_displacement {
+            Some(previous) => chk.with_array(PREVIOUS_DISPLACEMENT, previous.clone()),
+            None => chk,
+        }
     }
 
     /// The state stored by [`CoupledState::to_checkpoint`], bit for bit, for `model`
-    /// on the electrical `grid` and the `mechanics_grid`.
+    /// on the electrical `grid` and the `mechanics_grid`. A checkpoint without
+    /// `previous_displacement` (one written before the first solve, or by a version
+    /// without the predictor) gives `None`: the next solve then starts from
+    /// `displacement`, a run continued from it is not bitwise the uninterrupted one.
     ///
     /// # Errors
     /// [`Error::Format`] if an array is missing or has the wrong length, or the
@@ -127,13 +138,24 @@ impl CoupledState {
         let displacement = chk
             .array_of_len("displacement", 2 * mechanics_grid.len())?
             .to_vec();
+        let previous_displacement = chk
+            .arrays
+            .iter()
+            .any(|(name, _)| name == PREVIOUS_DISPLACEMENT)
+            .then(|| chk.array_of_len(PREVIOUS_DISPLACEMENT, displacement.len()))
+            .transpose()?
+            .map(<[f64]>::to_vec);
         Ok(Self {
             tissue: TissueState::from_fields(grid, model, chk.meta.time, v, states)?,
             displacement,
+            previous_displacement,
             intervals: chk.meta.step,
         })
     }
 }
+
+/// Checkpoint array of [`CoupledState::previous_displacement`].
+const PREVIOUS_DISPLACEMENT: &str = "previous_displacement";
 
 /// Wall time spent in each part of a coupled run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -365,6 +387,7 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         CoupledState {
             tissue,
             displacement: vec![0.0; 2 * self.mechanics_grid().len()],
+            previous_displacement: None,
             intervals: 0,
         }
     }
@@ -385,7 +408,16 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         let restricted = Instant::now();
         self.mechanics.set_activation(&self.gamma)?;
         self.mechanics.set_displacement(&state.displacement)?;
-        let newton = self.mechanics.solve()?.clone();
+        let newton = match &state.previous_displacement {
+            Some(previous) => self.mechanics.solve_extrapolated(previous)?,
+            None => self.mechanics.solve()?,
+        }
+        .clone();
+        if state.intervals > 0 {
+            // the displacement replaced is the equilibrium of the last interval
+            let previous = state.previous_displacement.get_or_insert_with(Vec::new);
+            previous.clone_from(&state.displacement);
+        }
         state
             .displacement
             .copy_from_slice(self.mechanics.displacement());
@@ -431,9 +463,9 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
     /// checkpoint): checks that the state fits the grids and the ionic model, and
     /// rebuilds from its displacement the deformation, conduction tensor and SAC
     /// conductance the stepper that produced it holds. Nothing else carries over
-    /// between intervals (the mechanics solve is warm-started from
-    /// `state.displacement` alone, CG starts from zero, the direct factorisation is
-    /// recomputed every use), so continuing with `advance_interval` / `run` gives
+    /// between intervals (the mechanics solve starts from `state.displacement` and
+    /// `state.previous_displacement` alone, CG starts from zero, the direct
+    /// factorisation is recomputed every use), so continuing with `advance_interval` / `run` gives
     /// bitwise the same states, and [`CoupledStepper::deformation`] the same field,
     /// as the original stepper would have.
     ///
@@ -460,6 +492,14 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
                 "displacement",
                 2 * self.mechanics_grid().len(),
                 state.displacement.len(),
+            ),
+            (
+                "previous displacement",
+                2 * self.mechanics_grid().len(),
+                state
+                    .previous_displacement
+                    .as_ref()
+                    .map_or(2 * self.mechanics_grid().len(), Vec::len),
             ),
         ];
         for (what, expected, found) in expected {

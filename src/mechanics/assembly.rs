@@ -73,10 +73,11 @@ pub struct Assembler {
     values: Vec<f64>,
     residual: Vec<f64>,
     energy: f64,
-    mean_tangent: Tangent,
     forces: Vec<ElementForces>,
     /// `A = dP/dF` at every quadrature point of the last linearisation.
     point_tangents: Vec<[Tangent; GAUSS_POINTS]>,
+    /// The sum of `point_tangents` over each element.
+    element_tangents: Vec<Tangent>,
     /// Element results of the matrix-free product.
     products: Vec<[f64; ELEMENT_DOFS]>,
     /// Element matrices (allocated on the first [`Assembler::ensure_matrix`]).
@@ -135,9 +136,9 @@ impl Assembler {
             values: vec![0.0; nnz],
             residual: vec![0.0; n],
             energy: 0.0,
-            mean_tangent: Tangent::zeros(),
             forces: vec![ElementForces::default(); n_elements],
             point_tangents: vec![[Tangent::zeros(); GAUSS_POINTS]; n_elements],
+            element_tangents: vec![Tangent::zeros(); n_elements],
             products: vec![[0.0; ELEMENT_DOFS]; n_elements],
             stiffness: Vec::new(),
             matrix_current: false,
@@ -215,19 +216,14 @@ impl Assembler {
         self.forces
             .par_iter_mut()
             .zip(self.point_tangents.par_iter_mut())
+            .zip(self.element_tangents.par_iter_mut())
             .with_min_len(64)
             .enumerate()
-            .for_each(|(e, (out, tangents))| {
+            .for_each(|(e, ((out, tangents), sum))| {
                 *out = element_forces(problem, u, e, Some(tangents));
+                *sum = tangents.iter().fold(Tangent::zeros(), |s, a| s + a);
             });
-        self.finish_residual(problem.lattice())?;
-        let sum = self
-            .point_tangents
-            .iter()
-            .flatten()
-            .fold(Tangent::zeros(), |s, a| s + a);
-        self.mean_tangent = sum / (self.point_tangents.len() * GAUSS_POINTS) as f64;
-        Ok(())
+        self.finish_residual(problem.lattice())
     }
 
     /// Evaluates energy, residual, point tangents and the sparse tangent matrix at `u`.
@@ -322,10 +318,14 @@ impl Assembler {
     }
 
     /// The mean of the tangent `A = dP/dF` over all quadrature points of the last
-    /// linearisation (the reference operator of the FFT preconditioner).
-    #[inline]
-    pub fn mean_tangent(&self) -> &Tangent {
-        &self.mean_tangent
+    /// linearisation (the reference operator of the FFT preconditioner), summed in
+    /// element order.
+    pub fn mean_tangent(&self) -> Tangent {
+        let sum = self
+            .element_tangents
+            .iter()
+            .fold(Tangent::zeros(), |s, a| s + a);
+        sum / (self.element_tangents.len() * GAUSS_POINTS) as f64
     }
 
     /// The tangent `d^2E/du^2` of the last linearisation (full symmetric storage),

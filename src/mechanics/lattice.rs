@@ -45,6 +45,8 @@ fn hat(o: usize, t: f64) -> (f64, f64) {
 #[derive(Clone, Debug)]
 pub struct Lattice {
     grid: Grid,
+    /// Corner nodes of every element.
+    nodes: Vec<[usize; 4]>,
     /// `N_a` at Gauss point `g`: `shape[g][a]`.
     shape: [[f64; 4]; GAUSS_POINTS],
     /// `grad N_a` (physical, 1/length) at Gauss point `g`: `grad[g][a]`.
@@ -65,7 +67,19 @@ impl Lattice {
                 grad[g][a] = Vec2::new(dfx * fy, fx * dfy) / h;
             }
         }
-        Self { grid, shape, grad }
+        let nodes = (0..grid.len())
+            .map(|e| {
+                let (i, j) = grid.ij(e);
+                let (i, j) = (i as isize, j as isize);
+                CORNERS.map(|[ox, oy]| grid.wrap(i + ox as isize, j + oy as isize))
+            })
+            .collect();
+        Self {
+            grid,
+            nodes,
+            shape,
+            grad,
+        }
     }
 
     /// The mechanics grid.
@@ -95,9 +109,7 @@ impl Lattice {
     /// Flat node indices of the corners of element `e`.
     #[inline]
     pub fn element_nodes(&self, e: usize) -> [usize; 4] {
-        let (i, j) = self.grid.ij(e);
-        let (i, j) = (i as isize, j as isize);
-        CORNERS.map(|[ox, oy]| self.grid.wrap(i + ox as isize, j + oy as isize))
+        self.nodes[e]
     }
 
     /// Shape values `N_a` at Gauss point `g`.

@@ -209,7 +209,7 @@ impl SpectralCg {
         rtol: f64,
     ) -> std::result::Result<usize, CgFailure> {
         self.preconditioner
-            .set_reference(assembler.mean_tangent())
+            .set_reference(&assembler.mean_tangent())
             .map_err(|_| CgFailure::Breakdown)?;
         self.b.copy_from_slice(x);
         self.r.copy_from_slice(x);

@@ -181,6 +181,30 @@ impl<E: StrainEnergy> QuasiStatic<E> {
         Ok(self.newton.report())
     }
 
+    /// Solves for the current activation from the linear extrapolation `2 u - u_prev`
+    /// of the last displacement `u` and the one before it, `previous` — the predictor of
+    /// a sequence of solves at equal time steps whose activation moves smoothly (the
+    /// rotating spiral of a coupled run: it starts Newton closer than `u` alone, and
+    /// most solves need one iteration fewer). If Newton fails from the extrapolation
+    /// (an inverted element, no convergence), the solve is repeated from `u`, as
+    /// [`QuasiStatic::solve`]; the report is then the repeated solve's. On error the
+    /// displacement is reset to the last converged one.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if `previous` has the wrong length, [`Error::NonFinite`]
+    /// for NaN/inf in it; otherwise as [`NewtonSolver::solve`].
+    pub fn solve_extrapolated(&mut self, previous: &[f64]) -> Result<&NewtonReport> {
+        self.check_displacement("previous displacement", previous)?;
+        for ((w, &u), &p) in self.work.iter_mut().zip(&self.displacement).zip(previous) {
+            *w = 2.0 * u - p;
+        }
+        if self.newton.solve(&self.problem, &mut self.work).is_err() {
+            return self.solve();
+        }
+        std::mem::swap(&mut self.work, &mut self.displacement);
+        Ok(self.newton.report())
+    }
+
     /// The problem (energy, fibres, activation).
     pub fn problem(&self) -> &MechanicsProblem<E> {
         &self.problem
@@ -207,16 +231,20 @@ impl<E: StrainEnergy> QuasiStatic<E> {
     /// # Errors
     /// [`Error::ShapeMismatch`] for a wrong length; [`Error::NonFinite`] for NaN/inf.
     pub fn set_displacement(&mut self, u: &[f64]) -> Result<()> {
+        self.check_displacement("displacement", u)?;
+        self.displacement.copy_from_slice(u);
+        Ok(())
+    }
+
+    fn check_displacement(&self, what: &'static str, u: &[f64]) -> Result<()> {
         if u.len() != self.displacement.len() {
             return Err(Error::ShapeMismatch {
-                what: "displacement",
+                what,
                 expected: format!("{} values", self.displacement.len()),
                 found: format!("{} values", u.len()),
             });
         }
-        crate::grid::check_finite("displacement", u)?;
-        self.displacement.copy_from_slice(u);
-        Ok(())
+        crate::grid::check_finite(what, u)
     }
 
     /// Nodal deformation gradients (see [`nodal_deformation_gradients`]).
