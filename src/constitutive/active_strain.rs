@@ -157,6 +157,8 @@ impl ActivePart {
 }
 
 impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> {
+    // inlined into the mechanics' per-target element loops
+    #[inline(always)]
     fn evaluate(&self, f: &Mat2, at: &MaterialPoint) -> Response {
         let ActivePart { g, jo, fibre } = ActivePart::of(at);
         let passive = self.passive.evaluate(&(f * g), &fibre);
@@ -171,6 +173,7 @@ impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> 
         }
     }
 
+    #[inline(always)]
     fn energy_and_stress(&self, f: &Mat2, at: &MaterialPoint) -> (f64, Mat2) {
         let ActivePart { g, jo, fibre } = ActivePart::of(at);
         let (w, s) = self.passive.energy_and_stress(&(f * g), &fibre);

@@ -32,6 +32,9 @@ use super::problem::MechanicsProblem;
 
 const ELEMENT_ENTRIES: usize = ELEMENT_DOFS * ELEMENT_DOFS;
 
+/// Elements per parallel task of the element loops.
+const ELEMENT_CHUNK: usize = 64;
+
 /// Shape gradients `dN_a/dX_j` at the quadrature points, `[g][a][j]` (the same for every
 /// element of the uniform lattice).
 type ShapeGradients = [[[f64; 2]; 4]; GAUSS_POINTS];
@@ -195,10 +198,9 @@ impl Assembler {
         u: &[f64],
     ) -> Result<()> {
         self.forces
-            .par_iter_mut()
-            .with_min_len(64)
+            .par_chunks_mut(ELEMENT_CHUNK)
             .enumerate()
-            .for_each(|(e, out)| *out = element_forces(problem, u, e, None));
+            .for_each(|(chunk, out)| residual_chunk(problem, u, chunk * ELEMENT_CHUNK, out));
         self.finish_residual(problem.lattice())
     }
 
@@ -214,14 +216,13 @@ impl Assembler {
     ) -> Result<()> {
         self.matrix_current = false;
         self.forces
-            .par_iter_mut()
-            .zip(self.point_tangents.par_iter_mut())
-            .zip(self.element_tangents.par_iter_mut())
-            .with_min_len(64)
+            .par_chunks_mut(ELEMENT_CHUNK)
+            .zip(self.point_tangents.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.element_tangents.par_chunks_mut(ELEMENT_CHUNK))
             .enumerate()
-            .for_each(|(e, ((out, tangents), sum))| {
-                *out = element_forces(problem, u, e, Some(tangents));
-                *sum = tangents.iter().fold(Tangent::zeros(), |s, a| s + a);
+            .for_each(|(chunk, ((out, tangents), sums))| {
+                let first = chunk * ELEMENT_CHUNK;
+                linearisation_chunk(problem, u, first, out, tangents, sums);
             });
         self.finish_residual(problem.lattice())
     }
@@ -347,12 +348,11 @@ impl Assembler {
     pub fn apply_tangent(&mut self, x: &[f64], y: &mut [f64]) {
         let (grad, w) = (&self.grad, self.weight);
         self.products
-            .par_iter_mut()
-            .zip(self.point_tangents.par_iter())
-            .zip(self.nodes.par_iter())
-            .with_min_len(64)
+            .par_chunks_mut(ELEMENT_CHUNK)
+            .zip(self.point_tangents.par_chunks(ELEMENT_CHUNK))
+            .zip(self.nodes.par_chunks(ELEMENT_CHUNK))
             .for_each(|((out, tangents), nodes)| {
-                *out = element_product(x, nodes, tangents, grad, w);
+                element_products(x, nodes, tangents, grad, w, out);
             });
         let products = &self.products;
         sum_per_node(&self.incidence, y, |e, l| products[e][l]);
@@ -379,8 +379,49 @@ fn sum_per_node(
         });
 }
 
+/// [`element_forces`] of the elements `first..first + out.len()`. Compiled for
+/// AVX-512, AVX2 and NEON with runtime dispatch, the energy's evaluation inlined (no
+/// fused multiply–adds: every version gives the same bits).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
+    "x86_64+avx2",
+    "aarch64+neon"
+))]
+fn residual_chunk<E: StrainEnergy>(
+    problem: &MechanicsProblem<E>,
+    u: &[f64],
+    first: usize,
+    out: &mut [ElementForces],
+) {
+    for (e, o) in (first..).zip(out) {
+        *o = element_forces(problem, u, e, None);
+    }
+}
+
+/// [`element_forces`] with the point tangents and their sum per element, for the
+/// elements `first..first + out.len()` (compiled as [`residual_chunk`]).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
+    "x86_64+avx2",
+    "aarch64+neon"
+))]
+fn linearisation_chunk<E: StrainEnergy>(
+    problem: &MechanicsProblem<E>,
+    u: &[f64],
+    first: usize,
+    out: &mut [ElementForces],
+    tangents: &mut [[Tangent; GAUSS_POINTS]],
+    sums: &mut [Tangent],
+) {
+    for (((e, o), a), sum) in (first..).zip(out).zip(tangents).zip(sums) {
+        *o = element_forces(problem, u, e, Some(a));
+        *sum = a.iter().fold(Tangent::zeros(), |s, t| s + t);
+    }
+}
+
 /// Energy, residual and smallest `J` of element `e` at displacement `u`; with
 /// `tangents`, also `A = dP/dF` at its quadrature points.
+#[inline(always)]
 fn element_forces<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
@@ -426,9 +467,30 @@ fn element_forces<E: StrainEnergy>(
     out
 }
 
+/// [`element_product`] over a chunk of elements. Compiled for AVX-512, AVX2 and NEON
+/// with runtime dispatch (wider registers for the 4x4 products; no fused multiply–adds,
+/// so every version gives the same bits).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
+    "x86_64+avx2",
+    "aarch64+neon"
+))]
+fn element_products(
+    x: &[f64],
+    nodes: &[[usize; 4]],
+    tangents: &[[Tangent; GAUSS_POINTS]],
+    grad: &ShapeGradients,
+    w: f64,
+    out: &mut [[f64; ELEMENT_DOFS]],
+) {
+    for ((o, t), n) in out.iter_mut().zip(tangents).zip(nodes) {
+        *o = element_product(x, n, t, grad, w);
+    }
+}
+
 /// `(K_e x_e)_{a c} = sum_g w dN_a/dX_j A_g[(2c + j), (2d + l)] dF_{d l}` with
 /// `dF = sum_b x_{b d} dN_b/dX_l`: the element's part of the matrix-free product.
-#[inline]
+#[inline(always)]
 fn element_product(
     x: &[f64],
     nodes: &[usize; 4],
