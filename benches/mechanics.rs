@@ -1,6 +1,7 @@
 //! Mechanics benchmarks: assembly, Cholesky factorisation and solve, FFT-preconditioned
 //! CG, and whole warm-started Newton solves for a spiral-like activation (beta = 0.2),
-//! at 50², 100² and 200² mechanics nodes (spacing 4, as the paper's 50² grid).
+//! at 50², 100² and 200² mechanics nodes (spacing 4, as the paper's 50² grid), and
+//! solves along a rotating spiral with and without the extrapolating predictor.
 //!
 //! `cargo bench --bench mechanics`; compare with `peers/spsolve_peer.py` (same machine,
 //! same session).
@@ -129,5 +130,41 @@ fn newton(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernels, newton);
+/// Solves along a steadily rotating spiral (one full turn of 35 maps, repeated), as in
+/// a coupled run: from the last displacement, and from the extrapolation of the last
+/// two (`QuasiStatic::solve_extrapolated`, the coupled stepper's predictor).
+fn rotating(c: &mut Criterion) {
+    let mut group = c.benchmark_group("mechanics_rotating");
+    group.sample_size(20);
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    for n in [50, 100] {
+        let g = grid(n);
+        let maps: Vec<Vec<f64>> = (0..35).map(|k| gamma(&g, k as f64 * STEP_PHASE)).collect();
+        for extrapolate in [false, true] {
+            let mut mech = solver(n, LinearSolverKind::FftCg);
+            let mut previous = mech.displacement().to_vec();
+            let mut step = 0;
+            let name = if extrapolate { "extrapolated" } else { "warm" };
+            group.bench_function(BenchmarkId::new(name, n), |b| {
+                b.iter(|| {
+                    step += 1;
+                    pool.install(|| {
+                        mech.set_activation(&maps[step % maps.len()]).unwrap();
+                        let last = mech.displacement().to_vec();
+                        let iterations = if extrapolate {
+                            mech.solve_extrapolated(&previous).unwrap().iterations
+                        } else {
+                            mech.solve().unwrap().iterations
+                        };
+                        previous = last;
+                        iterations
+                    })
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernels, newton, rotating);
 criterion_main!(benches);
