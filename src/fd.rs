@@ -18,6 +18,8 @@
 
 use std::marker::PhantomData;
 
+use rayon::prelude::*;
+
 use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 use crate::real::Real;
@@ -363,7 +365,9 @@ impl CornerTensors {
 
     /// The first corner (smallest flat index) that is not finite and PSD.
     fn first_invalid(&self) -> Option<usize> {
-        (0..self.xx.len()).find(|&n| !self.at(n).is_finite_psd())
+        (0..self.xx.len())
+            .into_par_iter()
+            .find_first(|&n| !self.at(n).is_finite_psd())
     }
 }
 
@@ -455,7 +459,7 @@ impl TensorDiffusion {
     }
 
     /// Validates the corner tensors of the scratch, then overwrites the weights: a face
-    /// takes the mean of the corners at its ends, row by row.
+    /// takes the mean of the corners at its ends, rows in parallel.
     fn refill(&mut self) -> Result<()> {
         if let Some(index) = self.corners.first_invalid() {
             let k = self.corners.at(index);
@@ -471,69 +475,80 @@ impl TensorDiffusion {
         let nx = g.nx();
         let scale = 0.5 / g.cell_area();
         let c = &self.corners;
-        for j in 0..g.ny() {
-            let jm = g.neighbours_y(j).0;
-            let row = j * nx..(j + 1) * nx;
-            let (xx, xx_below) = (&c.xx[row.clone()], &c.xx[jm * nx..(jm + 1) * nx]);
-            for ((w, here), below) in self.x_face[row.clone()].iter_mut().zip(xx).zip(xx_below) {
-                *w = (here + below) * scale;
-            }
-            let yy = &c.yy[row.clone()];
-            let y_face = &mut self.y_face[row.clone()];
-            y_face[0] = (yy[0] + yy[nx - 1]) * scale;
-            for ((w, here), west) in y_face[1..].iter_mut().zip(&yy[1..]).zip(yy) {
-                *w = (here + west) * scale;
-            }
-            for (w, xy) in self.corner[row.clone()].iter_mut().zip(&c.xy[row]) {
-                *w = xy * scale;
-            }
-        }
+        self.x_face
+            .par_chunks_mut(nx)
+            .zip(self.y_face.par_chunks_mut(nx))
+            .zip(self.corner.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(j, ((x_face, y_face), corner))| {
+                let jm = g.neighbours_y(j).0;
+                let (xx, xx_below) = (row(&c.xx, j, nx), row(&c.xx, jm, nx));
+                for ((w, here), below) in x_face.iter_mut().zip(xx).zip(xx_below) {
+                    *w = (here + below) * scale;
+                }
+                let yy = row(&c.yy, j, nx);
+                y_face[0] = (yy[0] + yy[nx - 1]) * scale;
+                for ((w, here), west) in y_face[1..].iter_mut().zip(&yy[1..]).zip(yy) {
+                    *w = (here + west) * scale;
+                }
+                for (w, xy) in corner.iter_mut().zip(row(&c.xy, j, nx)) {
+                    *w = xy * scale;
+                }
+            });
         self.radius = self.gershgorin();
         Ok(())
     }
 
     /// `max_n (|L_nn| + sum_m |L_nm|)`, with the edge weights of each node in the order
-    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE).
+    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE); rows in parallel (a maximum: the
+    /// same value in any order).
     fn gershgorin(&self) -> f64 {
         let g = &self.grid;
         let nx = g.nx();
-        fn row(f: &[f64], j: usize, nx: usize) -> &[f64] {
-            &f[j * nx..(j + 1) * nx]
-        }
-        let mut radius = 0.0_f64;
-        for j in 0..g.ny() {
+        let row_radius = |j: usize| {
             let jm = g.neighbours_y(j).0;
             let (xf, yf) = (row(&self.x_face, j, nx), row(&self.y_face, j, nx));
             let (cr, cr_s) = (row(&self.corner, j, nx), row(&self.corner, jm, nx));
             let yf_s = row(&self.y_face, jm, nx);
-            for i in 0..nx {
+            (0..nx).fold(0.0_f64, |radius, i| {
                 let im = g.neighbours_x(i).0;
                 let w = [
                     xf[i], xf[im], yf[i], yf_s[i], cr[i], cr_s[im], -cr[im], -cr_s[i],
                 ];
                 let diagonal: f64 = w.iter().sum();
                 let off: f64 = w.iter().map(|x| x.abs()).sum();
-                radius = radius.max(diagonal.abs() + off);
-            }
-        }
-        radius
+                radius.max(diagonal.abs() + off)
+            })
+        };
+        (0..g.ny())
+            .into_par_iter()
+            .map(row_radius)
+            .reduce(|| 0.0, f64::max)
     }
+}
+
+/// Row `j` of a field on a grid of `nx` columns.
+fn row(f: &[f64], j: usize, nx: usize) -> &[f64] {
+    &f[j * nx..(j + 1) * nx]
 }
 
 /// Corner means of a nodal field: corner `(i + 1/2, j + 1/2)` (at the index of node
 /// `(i, j)`) is the mean of nodes `(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)`,
-/// periodic, computed row by row.
+/// periodic, rows in parallel.
 fn corner_means(grid: &Grid, nodal: &[f64], corner: &mut [f64]) {
     let nx = grid.nx();
-    for (j, out) in corner.chunks_exact_mut(nx).enumerate() {
-        let jp = grid.neighbours_y(j).1;
-        let (here, above) = (&nodal[j * nx..(j + 1) * nx], &nodal[jp * nx..(jp + 1) * nx]);
-        let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
-        out[nx - 1] = mean(nx - 1, 0);
-        for (i, o) in out[..nx - 1].iter_mut().enumerate() {
-            *o = mean(i, i + 1);
-        }
-    }
+    corner
+        .par_chunks_exact_mut(nx)
+        .enumerate()
+        .for_each(|(j, out)| {
+            let jp = grid.neighbours_y(j).1;
+            let (here, above) = (&nodal[j * nx..(j + 1) * nx], &nodal[jp * nx..(jp + 1) * nx]);
+            let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
+            out[nx - 1] = mean(nx - 1, 0);
+            for (i, o) in out[..nx - 1].iter_mut().enumerate() {
+                *o = mean(i, i + 1);
+            }
+        });
 }
 
 /// `sum_e w_e (v_e - c)` over the 8 edges of a node (E, W, N, S, NE, SW, NW, SE).
