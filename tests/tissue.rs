@@ -48,6 +48,14 @@ fn small_protocol(half_x: f64) -> Protocol {
     })
 }
 
+/// `max_k |a_k - b_k|`.
+fn max_abs_difference(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn results_are_bitwise_independent_of_the_thread_count() {
     // 64 x 200 cells: one band per thread (at least MIN_BAND_CELLS each), so 1 and 2
@@ -209,15 +217,9 @@ fn flushing_subnormals_changes_nothing_above_the_flush_level() {
     );
     let (flushed, raw) = (run(AlievPanfilov::default(), 1000), run(raw_model, 1000));
     assert!(raw.v().iter().any(|&v| v > 0.5), "a wave is present");
-    let max_diff = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
     let (dv, dw) = (
-        max_diff(flushed.v(), raw.v()),
-        max_diff(flushed.states(), raw.states()),
+        max_abs_difference(flushed.v(), raw.v()),
+        max_abs_difference(flushed.states(), raw.states()),
     );
     println!("flush vs raw after 1000 steps: max |dv| = {dv:e}, max |dw| = {dw:e} ({acted} values flushed in step 1)");
     assert!(dv < 1e-140 && dw < 1e-140);
@@ -339,15 +341,9 @@ fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
     let (one, two, exact) = (run(1, true), run(2, true), run(1, false));
     assert_eq!(one, two, "f32: 1 and 2 threads");
     assert!(exact.v().iter().any(|&v| v > 0.5), "a wave is present");
-    let max_diff = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
     let (dv, dw) = (
-        max_diff(one.v(), exact.v()),
-        max_diff(one.states(), exact.states()),
+        max_abs_difference(one.v(), exact.v()),
+        max_abs_difference(one.states(), exact.states()),
     );
     println!("f32 vs f64 after 500 steps: max |dv| = {dv:e}, max |dw| = {dw:e}");
     // bound: the f32 kernel is within 4 f32 ulps of the f64 one per step (measured
