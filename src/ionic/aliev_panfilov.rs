@@ -98,33 +98,44 @@ use crate::real::Real;
     bound(serialize = "", deserialize = "")
 )]
 pub struct AlievPanfilov<T: Real = f64> {
-    rates: Rates,
+    /// The validated rate parameters (`f64`; their `flush_below` is not used).
+    rates: Parameters,
     flush_below: T,
 }
 
-/// The model's rate parameters (validated, `f64`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Rates {
+/// Plain parameter record (the serde mirror of [`AlievPanfilov`]; the paper's values,
+/// SPEC §2, by default); a missing `flush_below` takes the default of the precision.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Parameters {
     k: f64,
     a1: f64,
     a2: f64,
     eps: f64,
     mu1: f64,
     mu2: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    flush_below: Option<f64>,
 }
 
-impl Rates {
-    /// The paper's values (SPEC §2).
-    const PAPER: Rates = Rates {
-        k: 8.0,
-        a1: 0.15,
-        a2: 0.15,
-        eps: 0.002,
-        mu1: 0.2,
-        mu2: 0.3,
-    };
+impl Default for Parameters {
+    fn default() -> Self {
+        Self {
+            k: 8.0,
+            a1: 0.15,
+            a2: 0.15,
+            eps: 0.002,
+            mu1: 0.2,
+            mu2: 0.3,
+            flush_below: None,
+        }
+    }
+}
 
-    fn validated(self) -> Result<Self> {
+impl Parameters {
+    /// The rates checked (`flush_below` is checked per precision by
+    /// [`flush_threshold`]).
+    fn validated_rates(self) -> Result<Self> {
         ensure_positive("k", self.k)?;
         ensure_finite("a1", self.a1)?;
         if !(self.a1 > 0.0 && self.a1 < 1.0) {
@@ -142,52 +153,17 @@ impl Rates {
     }
 }
 
-/// Plain parameter record (the serde mirror of [`AlievPanfilov`]); a missing
-/// `flush_below` takes the default of the precision.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Parameters {
-    k: f64,
-    a1: f64,
-    a2: f64,
-    eps: f64,
-    mu1: f64,
-    mu2: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    flush_below: Option<f64>,
-}
-
-impl Default for Parameters {
-    fn default() -> Self {
-        let r = Rates::PAPER;
-        Self {
-            k: r.k,
-            a1: r.a1,
-            a2: r.a2,
-            eps: r.eps,
-            mu1: r.mu1,
-            mu2: r.mu2,
-            flush_below: None,
-        }
-    }
-}
-
 impl<T: Real> TryFrom<Parameters> for AlievPanfilov<T> {
     type Error = Error;
 
     fn try_from(p: Parameters) -> Result<Self> {
-        let rates = Rates {
-            k: p.k,
-            a1: p.a1,
-            a2: p.a2,
-            eps: p.eps,
-            mu1: p.mu1,
-            mu2: p.mu2,
-        }
-        .validated()?;
         let flush_below = p
             .flush_below
             .map_or(Ok(T::DEFAULT_FLUSH_BELOW), flush_threshold)?;
+        let rates = Parameters {
+            flush_below: None,
+            ..p.validated_rates()?
+        };
         Ok(Self { rates, flush_below })
     }
 }
@@ -209,15 +185,9 @@ fn flush_threshold<T: Real>(x: f64) -> Result<T> {
 
 impl<T: Real> From<AlievPanfilov<T>> for Parameters {
     fn from(m: AlievPanfilov<T>) -> Self {
-        let r = m.rates;
         Self {
-            k: r.k,
-            a1: r.a1,
-            a2: r.a2,
-            eps: r.eps,
-            mu1: r.mu1,
-            mu2: r.mu2,
             flush_below: Some(m.flush_below.widen()),
+            ..m.rates
         }
     }
 }
@@ -226,7 +196,7 @@ impl Default for AlievPanfilov {
     /// The paper's parameters (SPEC §2), in `f64`.
     fn default() -> Self {
         Self {
-            rates: Rates::PAPER,
+            rates: Parameters::default(),
             flush_below: f64::DEFAULT_FLUSH_BELOW,
         }
     }
@@ -248,18 +218,14 @@ impl AlievPanfilov {
     /// [`Error::InvalidParameter`] unless `k > 0`, `0 < a1 < 1`, `a2, eps, mu1 >= 0`,
     /// `mu2 > 0`, all finite.
     pub fn try_new(k: f64, a1: f64, a2: f64, eps: f64, mu1: f64, mu2: f64) -> Result<Self> {
-        let rates = Rates {
+        Self::try_from(Parameters {
             k,
             a1,
             a2,
             eps,
             mu1,
             mu2,
-        }
-        .validated()?;
-        Ok(Self {
-            rates,
-            flush_below: f64::DEFAULT_FLUSH_BELOW,
+            flush_below: None,
         })
     }
 }
