@@ -24,6 +24,7 @@ use crate::constitutive::{Mat2, Vec2};
 use crate::error::{ensure_positive, Error, Result};
 use crate::fd::{SymmetricTensor, TensorDiffusion};
 use crate::grid::Grid;
+use crate::real::Real;
 use crate::transfer::Deformation;
 
 pub use crate::fibres::FibreField;
@@ -162,7 +163,8 @@ impl DeformedConduction {
         self.operator(&Deformation::identity(self.grid))
     }
 
-    /// A new operator for `deformation` (allocates; see [`DeformedConduction::fill`]).
+    /// A new operator for `deformation` (allocates; see [`DeformedConduction::fill`];
+    /// other precisions: [`TensorDiffusion::to_precision`]).
     ///
     /// # Errors
     /// As [`DeformedConduction::fill`].
@@ -171,15 +173,19 @@ impl DeformedConduction {
         TensorDiffusion::from_nodal(self.grid, &self.kxx, &self.kyy, &self.kxy)
     }
 
-    /// Refills `op` in place with the pulled-back tensor of `deformation` (nodal `K`,
-    /// corner means; no allocation).
+    /// Refills `op` (weights in any precision `T`) in place with the pulled-back tensor
+    /// of `deformation` (nodal `K`, corner means; no allocation).
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] if `deformation` or `op` is on another grid;
     /// [`Error::InvalidParameter`] if `J <= 0` or `F` is not finite at some node.
-    pub fn fill(&mut self, deformation: &Deformation, op: &mut TensorDiffusion) -> Result<()> {
+    pub fn fill<T: Real>(
+        &mut self,
+        deformation: &Deformation,
+        op: &mut TensorDiffusion<T>,
+    ) -> Result<()> {
         use crate::fd::DiffusionOperator;
-        self.check_same_grid("diffusion operator", op.grid())?;
+        self.check_same_grid("diffusion operator", DiffusionOperator::<T>::grid(op))?;
         self.nodal_tensors(deformation)?;
         op.update_from_nodal(&self.kxx, &self.kyy, &self.kxy)
     }

@@ -10,9 +10,9 @@
 //!   pulled-back conductivity `J F^-1 D F^-T` of paper eq. (29)).
 //!
 //!
-//! [`DiffusionOperator<T>`] and [`ConstantDiagonal<T>`] are generic over the float type
-//! `T: Real` of the fields (`f64` by default; `f32` for the single-precision rigid
-//! path); [`TensorDiffusion`], the gradient and the divergence are `f64` only.
+//! [`DiffusionOperator<T>`], [`ConstantDiagonal<T>`] and [`TensorDiffusion<T>`] are
+//! generic over the float type `T: Real` of the fields (`f64` by default; `f32` for the
+//! single-precision paths); the gradient and the divergence are `f64` only.
 //!
 //! See `docs/discretisation.md` for the stencils and the proofs.
 
@@ -318,15 +318,24 @@ impl SymmetricTensor {
 /// copy, validation, face averages, Gershgorin bound). [`DiffusionOperator::apply_row`]
 /// reads three field rows and five weight rows and is branch-free in the interior of the
 /// row.
+///
+/// # Precision
+///
+/// The weights are stored in the float type `T` of the fields (`f64` by default): they
+/// are computed in `f64` and rounded to `T` once per refill. Rounding keeps the operator
+/// exactly symmetric and conservative in exact arithmetic (each edge still has one
+/// weight, shared by its two nodes); the Gershgorin bound is that of the rounded
+/// weights. In `f32` the weights take half the memory, which keeps a 200 x 200 step's
+/// working set inside a core's L2 cache (`docs/electrics.md` §9).
 #[derive(Clone, Debug)]
-pub struct TensorDiffusion {
+pub struct TensorDiffusion<T: Real = f64> {
     grid: Grid,
     /// `Kxx` at the X face `(i + 1/2, j)` over `h^2`, at index `(i, j)`.
-    x_face: Vec<f64>,
+    x_face: Vec<T>,
     /// `Kyy` at the Y face `(i, j + 1/2)` over `h^2`, at index `(i, j)`.
-    y_face: Vec<f64>,
+    y_face: Vec<T>,
     /// `Kxy` at the corner `(i + 1/2, j + 1/2)` over `2 h^2`, at index `(i, j)`.
-    corner: Vec<f64>,
+    corner: Vec<T>,
     /// Gershgorin bound of the spectral radius.
     radius: f64,
     /// Scratch of a refill: the corner tensors being validated. Not part of the
@@ -335,7 +344,7 @@ pub struct TensorDiffusion {
 }
 
 /// Two operators are equal if they act identically: same grid, weights and bound.
-impl PartialEq for TensorDiffusion {
+impl<T: Real> PartialEq for TensorDiffusion<T> {
     fn eq(&self, other: &Self) -> bool {
         self.grid == other.grid
             && self.x_face == other.x_face
@@ -408,6 +417,24 @@ impl TensorDiffusion {
         Ok(op)
     }
 
+    /// The same operator with its weights rounded to `U` (the Gershgorin bound is that
+    /// of the rounded weights).
+    pub fn to_precision<U: Real>(&self) -> TensorDiffusion<U> {
+        let round = |w: &[f64]| w.iter().map(|&x| U::narrow(x)).collect();
+        let mut op = TensorDiffusion {
+            grid: self.grid,
+            x_face: round(&self.x_face),
+            y_face: round(&self.y_face),
+            corner: round(&self.corner),
+            radius: 0.0,
+            corners: self.corners.clone(),
+        };
+        op.radius = op.gershgorin();
+        op
+    }
+}
+
+impl<T: Real> TensorDiffusion<T> {
     /// Refills the operator in place from corner values (no allocation). On error the
     /// operator is left unchanged.
     ///
@@ -440,9 +467,9 @@ impl TensorDiffusion {
     fn zero(grid: Grid) -> Self {
         Self {
             grid,
-            x_face: grid.zeros(),
-            y_face: grid.zeros(),
-            corner: grid.zeros(),
+            x_face: vec![T::zero(); grid.len()],
+            y_face: vec![T::zero(); grid.len()],
+            corner: vec![T::zero(); grid.len()],
             radius: 0.0,
             corners: CornerTensors {
                 xx: grid.zeros(),
@@ -484,15 +511,15 @@ impl TensorDiffusion {
                 let jm = g.neighbours_y(j).0;
                 let (xx, xx_below) = (row(&c.xx, j, nx), row(&c.xx, jm, nx));
                 for ((w, here), below) in x_face.iter_mut().zip(xx).zip(xx_below) {
-                    *w = (here + below) * scale;
+                    *w = T::narrow((here + below) * scale);
                 }
                 let yy = row(&c.yy, j, nx);
-                y_face[0] = (yy[0] + yy[nx - 1]) * scale;
+                y_face[0] = T::narrow((yy[0] + yy[nx - 1]) * scale);
                 for ((w, here), west) in y_face[1..].iter_mut().zip(&yy[1..]).zip(yy) {
-                    *w = (here + west) * scale;
+                    *w = T::narrow((here + west) * scale);
                 }
                 for (w, xy) in corner.iter_mut().zip(row(&c.xy, j, nx)) {
-                    *w = xy * scale;
+                    *w = T::narrow(xy * scale);
                 }
             });
         self.radius = self.gershgorin();
@@ -500,8 +527,8 @@ impl TensorDiffusion {
     }
 
     /// `max_n (|L_nn| + sum_m |L_nm|)`, with the edge weights of each node in the order
-    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE); rows in parallel (a maximum: the
-    /// same value in any order).
+    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE), summed in `f64`; rows in parallel (a
+    /// maximum: the same value in any order).
     fn gershgorin(&self) -> f64 {
         let g = &self.grid;
         let nx = g.nx();
@@ -514,7 +541,8 @@ impl TensorDiffusion {
                 let im = g.neighbours_x(i).0;
                 let w = [
                     xf[i], xf[im], yf[i], yf_s[i], cr[i], cr_s[im], -cr[im], -cr_s[i],
-                ];
+                ]
+                .map(T::widen);
                 let diagonal: f64 = w.iter().sum();
                 let off: f64 = w.iter().map(|x| x.abs()).sum();
                 radius.max(diagonal.abs() + off)
@@ -528,7 +556,7 @@ impl TensorDiffusion {
 }
 
 /// Row `j` of a field on a grid of `nx` columns.
-fn row(f: &[f64], j: usize, nx: usize) -> &[f64] {
+fn row<T>(f: &[T], j: usize, nx: usize) -> &[T] {
     &f[j * nx..(j + 1) * nx]
 }
 
@@ -553,7 +581,7 @@ fn corner_means(grid: &Grid, nodal: &[f64], corner: &mut [f64]) {
 
 /// `sum_e w_e (v_e - c)` over the 8 edges of a node (E, W, N, S, NE, SW, NW, SE).
 #[inline(always)]
-fn stencil(c: f64, v: [f64; 8], w: [f64; 8]) -> f64 {
+fn stencil<T: Real>(c: T, v: [T; 8], w: [T; 8]) -> T {
     let mut acc = w[0] * (v[0] - c);
     for k in 1..8 {
         acc = w[k].mul_add(v[k] - c, acc);
@@ -561,12 +589,12 @@ fn stencil(c: f64, v: [f64; 8], w: [f64; 8]) -> f64 {
     acc
 }
 
-impl DiffusionOperator for TensorDiffusion {
+impl<T: Real> DiffusionOperator<T> for TensorDiffusion<T> {
     fn grid(&self) -> &Grid {
         &self.grid
     }
 
-    fn apply_row(&self, v: &[f64], j: usize, out: &mut [f64]) {
+    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]) {
         let nx = self.grid.nx();
         let (jm, jp) = self.grid.neighbours_y(j);
         let rows = Rows {
@@ -588,21 +616,21 @@ impl DiffusionOperator for TensorDiffusion {
 }
 
 /// The field and weight rows that [`TensorDiffusion::apply_row`] reads for row `j`.
-struct Rows<'a> {
-    below: &'a [f64],
-    here: &'a [f64],
-    above: &'a [f64],
-    x_face: &'a [f64],
-    y_face: &'a [f64],
-    y_face_below: &'a [f64],
-    corner: &'a [f64],
-    corner_below: &'a [f64],
+struct Rows<'a, T> {
+    below: &'a [T],
+    here: &'a [T],
+    above: &'a [T],
+    x_face: &'a [T],
+    y_face: &'a [T],
+    y_face_below: &'a [T],
+    corner: &'a [T],
+    corner_below: &'a [T],
 }
 
-impl Rows<'_> {
+impl<T: Real> Rows<'_, T> {
     /// `(L v)` at column `i` with periodic neighbours `im`, `ip`.
     #[inline(always)]
-    fn node(&self, im: usize, i: usize, ip: usize) -> f64 {
+    fn node(&self, im: usize, i: usize, ip: usize) -> T {
         stencil(
             self.here[i],
             [
@@ -631,7 +659,7 @@ impl Rows<'_> {
 
 /// `f[start..start + n]`.
 #[inline(always)]
-fn shifted(f: &[f64], start: usize, n: usize) -> &[f64] {
+fn shifted<T>(f: &[T], start: usize, n: usize) -> &[T] {
     &f[start..start + n]
 }
 
@@ -643,7 +671,7 @@ fn shifted(f: &[f64], start: usize, n: usize) -> &[f64] {
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn tensor_row<'a>(rows: &Rows<'a>, out: &mut [f64]) {
+fn tensor_row<'a, T: Real>(rows: &Rows<'a, T>, out: &mut [T]) {
     let nx = out.len();
     out[0] = rows.node(nx - 1, 0, 1);
     out[nx - 1] = rows.node(nx - 2, nx - 1, 0);

@@ -28,6 +28,7 @@ use crate::ionic::{AlievPanfilov, IonicModel};
 use crate::kinematics::LinearActivation;
 use crate::mechanics::MechanicsConfig;
 use crate::real::{Precision, Real};
+use crate::transfer::Deformation;
 
 /// The whole configuration of a study (TOML; `cardiomech config --print-default`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -69,6 +70,11 @@ pub struct Coupling {
     /// default 50, about 1.5 rotation periods; `inf`: always run to `t_end`). The
     /// indicators do not change (see `docs/analysis.md`, "Ending a run early").
     pub stop_after_extinction: f64,
+    /// Float type of the electrical fields during the coupled run (`"f64"` default, or
+    /// `"f32"`: about twice as fast; the mechanics, transfer and analysis stay `f64`,
+    /// see `docs/coupling.md`). Left out of a serialised configuration when `f64`.
+    #[serde(skip_serializing_if = "Precision::is_f64")]
+    pub precision: Precision,
 }
 
 impl Coupling {
@@ -96,6 +102,7 @@ impl Default for Coupling {
             conductivity: Conductivity::default(),
             fibre: [1.0, 0.0],
             stop_after_extinction: 50.0,
+            precision: Precision::F64,
         }
     }
 }
@@ -632,11 +639,25 @@ pub fn run_case(
     restart: Restart,
     events: &mut dyn FnMut(RunEvent<'_>),
 ) -> Result<RunSummary> {
+    match config.coupling.precision {
+        Precision::F64 => run_case_in::<f64>(config, init, out, restart, events),
+        Precision::F32 => run_case_in::<f32>(config, init, out, restart, events),
+    }
+}
+
+/// [`run_case`] with the electrical fields in `T`.
+fn run_case_in<T: Real>(
+    config: &Config,
+    init: TissueState,
+    out: &Path,
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
+) -> Result<RunSummary> {
     create_dir(out)?;
     let start = Instant::now();
     let checkpoint = out.join(RUN_CHECKPOINT);
     let (case, origin) = match (restart, checkpoint.exists()) {
-        (_, false) => (Case::new(config, init, true)?, Origin::Initial),
+        (_, false) => (Case::<T>::new(config, init, true)?, Origin::Initial),
         (Restart::Fresh, true) => (
             Case::new(config, init, true)?,
             Origin::Discarded("a fresh start was asked for".into()),
@@ -682,15 +703,26 @@ pub struct SimulateOptions<'a> {
     pub peak_frames: bool,
 }
 
-/// The paper's coupled stepper as a [`Config`] builds it.
-pub type PaperStepper = CoupledStepper<AlievPanfilov, PaperMaterial, LinearActivation>;
+/// The paper's coupled stepper as a [`Config`] builds it, with the electrical fields in
+/// `T` (`f64` by default).
+pub type PaperStepper<T = f64> =
+    CoupledStepper<AlievPanfilov<T>, PaperMaterial, LinearActivation, T>;
 
-/// The coupled stepper of `config`: Aliev–Panfilov on `[electrics]`, the paper's
-/// material of `[mechanics]`, `gamma = -beta v` and the SAC of `[coupling]`.
+/// The coupled stepper of `config` in `f64` (whatever `[coupling] precision`; see
+/// [`paper_stepper_in`]): Aliev–Panfilov on `[electrics]`, the paper's material of
+/// `[mechanics]`, `gamma = -beta v` and the SAC of `[coupling]`.
 ///
 /// # Errors
 /// As [`CoupledStepper::try_new`]; invalid moduli or SAC parameters.
 pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
+    paper_stepper_in(config)
+}
+
+/// As [`paper_stepper`], with the electrical fields in `T`.
+///
+/// # Errors
+/// As [`paper_stepper`].
+pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
     let cfg = &config.coupling;
     let setup = CoupledSetup {
         grid: config.electrics.grid,
@@ -706,17 +738,20 @@ pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
     };
     CoupledStepper::try_new(
         &setup,
-        config.electrics.model,
+        config.electrics.model_in(),
         config.mechanics.material()?,
         LinearActivation { beta: cfg.beta },
         StretchActivatedCurrent::try_new(cfg.gs, cfg.sac)?,
     )
 }
 
-/// A finished coupled case: the stepper, the final state, the recorded series and the
-/// summary, before anything is written (see [`simulate`]).
+/// A finished coupled case: the final state and deformation, the recorded series and
+/// the summary, before anything is written (see [`simulate`]).
 pub struct Simulation {
-    stepper: PaperStepper,
+    grid: Grid,
+    mechanics_grid: Grid,
+    /// The deformation of the last interval at the electrical nodes.
+    deformation: Deformation,
     state: CoupledState,
     recorder: Recorder,
     summary: RunSummary,
@@ -735,13 +770,25 @@ pub fn simulate(
     options: SimulateOptions<'_>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Simulation> {
-    Case::new(config, init, options.peak_frames)?.run(options.checkpoint, progress)
+    fn simulate_in<T: Real>(
+        config: &Config,
+        init: TissueState,
+        options: SimulateOptions<'_>,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Simulation> {
+        Case::<T>::new(config, init, options.peak_frames)?.run(options.checkpoint, progress)
+    }
+    match config.coupling.precision {
+        Precision::F64 => simulate_in::<f64>(config, init, options, progress),
+        Precision::F32 => simulate_in::<f32>(config, init, options, progress),
+    }
 }
 
-/// A coupled case ready to run: from the initial condition, or resumed.
-struct Case<'a> {
+/// A coupled case ready to run, with the electrical fields in `T`: from the initial
+/// condition, or resumed.
+struct Case<'a, T: Real> {
     config: &'a Config,
-    stepper: PaperStepper,
+    stepper: PaperStepper<T>,
     state: CoupledState,
     recorder: Recorder,
     /// Intervals of the whole run.
@@ -753,11 +800,11 @@ struct Case<'a> {
     start: Instant,
 }
 
-impl<'a> Case<'a> {
+impl<'a, T: Real> Case<'a, T> {
     fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
         let start = Instant::now();
         config.coupling.validate()?;
-        let stepper = paper_stepper(config)?;
+        let stepper = paper_stepper_in(config)?;
         let init_fingerprint = serde_json::json!({
             "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),
             "states": format!("{:016x}", io::checkpoint::fingerprint(init.states())),
@@ -866,7 +913,9 @@ impl<'a> Case<'a> {
             seconds: self.start.elapsed().as_secs_f64(),
         };
         Ok(Simulation {
-            stepper: self.stepper,
+            grid: *self.stepper.grid(),
+            mechanics_grid: *self.stepper.mechanics_grid(),
+            deformation: self.stepper.deformation().clone(),
             state: self.state,
             recorder,
             summary,
@@ -922,14 +971,7 @@ impl Simulation {
     /// # Errors
     /// Drawing or I/O errors.
     pub fn write_pictures(&self, config: &Config, out: &Path) -> Result<()> {
-        write_pictures(
-            config,
-            &self.stepper,
-            &self.state,
-            &self.recorder,
-            &self.summary.analysis,
-            out,
-        )
+        write_pictures(config, self, out)
     }
 }
 
@@ -1000,12 +1042,12 @@ pub fn write_checkpoint(
 
 /// Reads a coupled state written by [`write_checkpoint`] or
 /// [`CoupledState::to_checkpoint`] (e.g. the periodic `checkpoint.chk` of a run), for
-/// a model `model` on `grid`.
+/// a model `model` (in any precision `T`) on `grid`.
 ///
 /// # Errors
 /// [`Error::Format`] for a bad file, missing arrays or another grid,
 /// [`Error::ShapeMismatch`] if it does not fit `model`.
-pub fn read_coupled_state<M: IonicModel + ?Sized>(
+pub fn read_coupled_state<T: Real, M: IonicModel<T> + ?Sized>(
     path: &Path,
     grid: &Grid,
     mechanics_grid: &Grid,
@@ -1014,20 +1056,9 @@ pub fn read_coupled_state<M: IonicModel + ?Sized>(
     CoupledState::from_checkpoint(&Checkpoint::read(path)?, grid, mechanics_grid, model)
 }
 
-fn write_pictures<M, E, A>(
-    config: &Config,
-    stepper: &CoupledStepper<M, E, A>,
-    state: &CoupledState,
-    recorder: &Recorder,
-    analysis: &crate::analysis::AnalysisSummary,
-    out: &Path,
-) -> Result<()>
-where
-    M: IonicModel,
-    E: crate::constitutive::StrainEnergy,
-    A: crate::kinematics::ActivationLaw,
-{
-    let grid = stepper.grid();
+fn write_pictures(config: &Config, simulation: &Simulation, out: &Path) -> Result<()> {
+    let (grid, state) = (&simulation.grid, &simulation.state);
+    let (recorder, analysis) = (&simulation.recorder, &simulation.summary.analysis);
     let tissue = &state.tissue;
     let w = tissue.state_field(0);
     field_png(
@@ -1067,7 +1098,7 @@ where
     plot_cmax(&out.join("cmax.png"), &recorder.trace, analysis, &title)?;
     io::deformed_grid(
         out.join("deformed_grid.png"),
-        stepper.mechanics_grid(),
+        &simulation.mechanics_grid,
         &state.displacement,
         &io::DeformedGridStyle {
             labels: io::Labels::titled(format!(
@@ -1079,9 +1110,14 @@ where
             ..Default::default()
         },
     )?;
-    let deformation = stepper.deformation();
+    let deformation = &simulation.deformation;
     let mut u_fine = vec![0.0; 2 * grid.len()];
-    fine_displacement(stepper, &state.displacement, &mut u_fine)?;
+    fine_displacement(
+        grid,
+        &simulation.mechanics_grid,
+        &state.displacement,
+        &mut u_fine,
+    )?;
     io::VtkFrame::new(grid)
         .displaced(&u_fine)
         .at_time(tissue.t())
@@ -1124,21 +1160,15 @@ pub fn plot_cmax(
 }
 
 /// Prolongs the interleaved coarse displacement to the electrical grid (interleaved).
-fn fine_displacement<M, E, A>(
-    stepper: &CoupledStepper<M, E, A>,
+fn fine_displacement(
+    grid: &Grid,
+    mechanics_grid: &Grid,
     coarse: &[f64],
     fine: &mut [f64],
-) -> Result<()>
-where
-    M: IonicModel,
-    E: crate::constitutive::StrainEnergy,
-    A: crate::kinematics::ActivationLaw,
-{
-    let mut transfer = crate::transfer::Transfer::with_defaults(
-        *stepper.grid(),
-        stepper.grid().nx() / stepper.mechanics_grid().nx(),
-    )?;
-    let mut component_fine = stepper.grid().zeros();
+) -> Result<()> {
+    let mut transfer =
+        crate::transfer::Transfer::with_defaults(*grid, grid.nx() / mechanics_grid.nx())?;
+    let mut component_fine = grid.zeros();
     for c in 0..2 {
         let component: Vec<f64> = coarse.iter().skip(c).step_by(2).copied().collect();
         transfer.prolong(&component, &mut component_fine)?;

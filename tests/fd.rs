@@ -372,3 +372,39 @@ fn gradient_and_divergence_check_shapes() {
     assert!(gradient(&g, &v, &mut a, &mut b).is_err());
     assert!(divergence(&g, &v, &b, &mut a).is_err());
 }
+
+/// In `f32` the operator is the `f64` one with its weights rounded: a refill in `f32`
+/// gives exactly the rounded weights of the `f64` refill, and applied to a field it
+/// differs from the `f64` operator by the `f32` round-off of an 8-term sum.
+#[test]
+fn f32_weights_are_the_rounded_f64_weights() {
+    let grid = Grid::try_new(12, 10, 0.5, [0.0, 0.0]).unwrap();
+    let mut rng = XorShift::new(41);
+    let mut single = random_operators(&mut rng, grid)[0].to_precision::<f32>();
+    for _ in 0..3 {
+        let [kxx, kyy, kxy] = random_tensor_field(&mut rng, grid.len());
+        let double_refilled = TensorDiffusion::from_nodal(grid, &kxx, &kyy, &kxy).unwrap();
+        single.update_from_nodal(&kxx, &kyy, &kxy).unwrap();
+        assert_eq!(single, double_refilled.to_precision::<f32>());
+        assert!(single.spectral_radius_bound() > 0.0);
+        let relative =
+            (single.spectral_radius_bound() / double_refilled.spectral_radius_bound() - 1.0).abs();
+        assert!(relative < 1e-6, "radius {relative:e}");
+
+        let v: Vec<f64> = (0..grid.len()).map(|_| rng.range(-1.0, 1.0)).collect();
+        let v32: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+        let mut out32 = vec![0.0f32; grid.len()];
+        single.apply(&v32, &mut out32);
+        let exact = apply(
+            &double_refilled,
+            &v32.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(),
+        );
+        let error = out32
+            .iter()
+            .zip(&exact)
+            .fold(0.0f64, |m, (a, b)| m.max((f64::from(*a) - b).abs()));
+        // |L v| <= radius |v|_inf; 8 terms of a weight and a difference, each rounded
+        let bound = 24.0 * f64::from(f32::EPSILON) * double_refilled.spectral_radius_bound();
+        assert!(error < bound, "{error:e} vs {bound:e}");
+    }
+}

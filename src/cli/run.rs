@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use cardiomech::real::Precision;
 use cardiomech::study::{load_or_run_init, run_case, Origin, Restart, RunEvent};
 
 /// Arguments of `cardiomech run`.
@@ -16,6 +17,10 @@ pub struct Args {
     /// Length of the coupled run (default: the configuration's, 600).
     #[arg(long)]
     t_end: Option<f64>,
+    /// Float type of the electrical fields, f64 or f32 (default: the configuration's
+    /// `[coupling] precision`, f64); the mechanics and the analysis stay f64.
+    #[arg(long)]
+    precision: Option<Precision>,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -42,6 +47,9 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     }
     if let Some(t_end) = args.t_end {
         config.coupling.t_end = t_end;
+    }
+    if let Some(precision) = args.precision {
+        config.coupling.precision = precision;
     }
     let out = args.out.unwrap_or_else(|| {
         PathBuf::from(format!(

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use cardiomech::real::Precision;
 use cardiomech::sweep::{
     self, report, ParamRange, RecomputeReason, Shard, Sweep, SweepEvent, SweepOptions, SweepPlan,
     SweepReport,
@@ -38,6 +39,10 @@ struct RunArgs {
     /// Length of each coupled run (default: the configuration's, 600).
     #[arg(long)]
     t_end: Option<f64>,
+    /// Float type of the electrical fields, f64 or f32 (default: the configuration's
+    /// `[coupling] precision`, f64); the mechanics and the analysis stay f64.
+    #[arg(long)]
+    precision: Option<Precision>,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -85,6 +90,9 @@ fn run_sweep(args: RunArgs) -> cardiomech::Result<()> {
     let mut config = super::load_config(args.config.as_deref())?;
     if let Some(t_end) = args.t_end {
         config.coupling.t_end = t_end;
+    }
+    if let Some(precision) = args.precision {
+        config.coupling.precision = precision;
     }
     let defaults = SweepOptions::default();
     let options = SweepOptions {

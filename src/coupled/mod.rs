@@ -19,6 +19,7 @@
 
 pub mod sac;
 
+use std::any::Any;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,7 @@ use crate::io::{Checkpoint, Metadata};
 use crate::ionic::{IonicModel, Scheme};
 use crate::kinematics::ActivationLaw;
 use crate::mechanics::{NewtonOptions, NewtonReport, QuasiStatic};
+use crate::real::Real;
 use crate::transfer::{Deformation, Transfer};
 
 /// Time stepping of the coupled problem: the `[coupling]` table of the configuration.
@@ -115,7 +117,8 @@ impl CoupledState {
     }
 
     /// The state stored by [`CoupledState::to_checkpoint`], bit for bit, for `model`
-    /// on the electrical `grid` and the `mechanics_grid`. A checkpoint without
+    /// on the electrical `grid` and the `mechanics_grid` (the fields rounded to the
+    /// model's precision `T`: exact for a checkpoint of a stepper in `T`). A checkpoint without
     /// `previous_displacement` (one written before the first solve, or by a version
     /// without the predictor) gives `None`: the next solve then starts from
     /// `displacement`, a run continued from it is not bitwise the uninterrupted one.
@@ -123,8 +126,9 @@ impl CoupledState {
     /// # Errors
     /// [`Error::Format`] if an array is missing or has the wrong length, or the
     /// checkpoint's grid is not `grid`; [`Error::ShapeMismatch`] or
-    /// [`Error::NonFinite`] for states that do not fit `model`.
-    pub fn from_checkpoint<M: IonicModel + ?Sized>(
+    /// [`Error::NonFinite`] for states that do not fit `model` (an ionic model in any
+    /// precision `T`: it gives the number of states per node).
+    pub fn from_checkpoint<T: Real, M: IonicModel<T> + ?Sized>(
         chk: &Checkpoint,
         grid: &Grid,
         mechanics_grid: &Grid,
@@ -145,8 +149,11 @@ impl CoupledState {
             .then(|| chk.array_of_len(PREVIOUS_DISPLACEMENT, displacement.len()))
             .transpose()?
             .map(<[f64]>::to_vec);
+        let rounded = |f: Vec<f64>| f.into_iter().map(T::narrow).collect::<Vec<T>>();
+        let tissue =
+            TissueState::from_fields(grid, model, chk.meta.time, rounded(v), rounded(states))?;
         Ok(Self {
-            tissue: TissueState::from_fields(grid, model, chk.meta.time, v, states)?,
+            tissue: tissue.to_precision()?,
             displacement,
             previous_displacement,
             intervals: chk.meta.step,
@@ -288,12 +295,21 @@ pub struct CoupledSetup {
     pub newton: NewtonOptions,
 }
 
-/// The coupled electromechanical stepper.
-pub struct CoupledStepper<M, E, A> {
-    tissue: TissueStepper<M, TensorDiffusion>,
+/// The coupled electromechanical stepper, with the electrical fields in the float type
+/// `T` (`f64` by default; `f32` halves the electrics' memory traffic).
+///
+/// The state a caller sees ([`CoupledState`]) is `f64` whatever `T`: for `T = f32` the
+/// stepper rounds the potential and ionic states to `f32` at the start of each
+/// interval's electrical steps and widens them back at the end (both exact after the
+/// first interval, so a checkpoint and restart stay bitwise); the restriction, the
+/// mechanics, the transfer and the observers work in `f64`.
+pub struct CoupledStepper<M, E, A, T: Real = f64> {
+    tissue: TissueStepper<M, TensorDiffusion<T>, T>,
+    /// The electrical state in `T` during an interval's steps (unused for `f64`).
+    working: Option<TissueState<T>>,
     mechanics: QuasiStatic<E>,
     activation: A,
-    sac: SacSource,
+    sac: SacSource<T>,
     transfer: Transfer,
     conduction: DeformedConduction,
     fibres: FibreField,
@@ -306,7 +322,7 @@ pub struct CoupledStepper<M, E, A> {
     timings: Timings,
 }
 
-impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
+impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A, T> {
     /// Plans a coupled stepper.
     ///
     /// # Errors
@@ -337,12 +353,13 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
                 FibreField::from_nodal(&coarse, &at_coarse)?
             }
         };
-        let rigid = conduction.rigid_operator()?;
+        let rigid = conduction.rigid_operator()?.to_precision();
         let tissue =
             TissueStepper::try_new(ionic, rigid, setup.stepping.scheme, setup.stepping.dt)?;
         let mechanics = QuasiStatic::try_new(coarse, energy, mechanics_fibres, setup.newton)?;
         Ok(Self {
             tissue,
+            working: None,
             mechanics,
             activation,
             sac: SacSource::new(sac, grid.nx(), grid.ny()),
@@ -529,11 +546,14 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
     pub fn advance_interval(&mut self, state: &mut CoupledState) -> Result<IntervalReport> {
         let report = self.update_mechanics(state)?;
         let start = Instant::now();
-        self.tissue.run(
-            &mut state.tissue,
-            self.stepping.mechanics_interval,
+        let (tissue, sac, steps) = (
+            &mut self.tissue,
             &self.sac,
-        )?;
+            self.stepping.mechanics_interval,
+        );
+        in_precision(&mut state.tissue, &mut self.working, |fields| {
+            tissue.run(fields, steps, sac)
+        })?;
         self.timings.electrics += start.elapsed();
         state.intervals += 1;
         Ok(report)
@@ -575,4 +595,26 @@ impl<M: IonicModel, E: StrainEnergy, A: ActivationLaw> CoupledStepper<M, E, A> {
         }
         Ok(false)
     }
+}
+
+/// Runs `steps` on `state` in the precision `T`: on `state` itself when `T` is `f64`;
+/// otherwise on `working` (allocated once) rounded from `state`, widened back into
+/// `state` when `steps` succeeds.
+fn in_precision<T: Real>(
+    state: &mut TissueState,
+    working: &mut Option<TissueState<T>>,
+    steps: impl FnOnce(&mut TissueState<T>) -> Result<()>,
+) -> Result<()> {
+    if let Some(native) = (state as &mut dyn Any).downcast_mut::<TissueState<T>>() {
+        return steps(native);
+    }
+    let fields = match working {
+        Some(fields) => {
+            fields.assign_rounded(state)?;
+            fields
+        }
+        None => working.insert(state.to_precision()?),
+    };
+    steps(fields)?;
+    state.assign_rounded(fields)
 }

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::electrics::tissue::Source;
 use crate::error::{ensure_non_negative, Result};
+use crate::real::Real;
 
 /// Which strain measure drives the stretch-activated current.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -65,33 +66,34 @@ impl StretchActivatedCurrent {
 }
 
 /// The SAC as a per-cell [`Source`] of the tissue stepper: holds the conductance field
-/// `g` on the electrical grid, refilled from `Ic` every mechanics interval.
+/// `g` on the electrical grid, refilled from `Ic` every mechanics interval, for fields of
+/// `T` (`f64` by default; `g` is computed in `f64` and rounded to `T`).
 #[derive(Clone, Debug)]
-pub struct SacSource {
+pub struct SacSource<T: Real = f64> {
     sac: StretchActivatedCurrent,
     nx: usize,
-    conductance: Vec<f64>,
+    conductance: Vec<T>,
 }
 
-impl SacSource {
+impl<T: Real> SacSource<T> {
     /// A source with zero conductance on a grid of `nx * ny` nodes.
     pub fn new(sac: StretchActivatedCurrent, nx: usize, ny: usize) -> Self {
         Self {
             sac,
             nx,
-            conductance: vec![0.0; nx * ny],
+            conductance: vec![T::zero(); nx * ny],
         }
     }
 
     /// Refills the conductance field from the fibre invariant `Ic` at every node.
     pub fn update(&mut self, ic: &[f64]) {
         for (g, &c) in self.conductance.iter_mut().zip(ic) {
-            *g = self.sac.conductance(c);
+            *g = T::narrow(self.sac.conductance(c));
         }
     }
 
     /// The conductance field `g` (layout of [`crate::grid`]).
-    pub fn conductance(&self) -> &[f64] {
+    pub fn conductance(&self) -> &[T] {
         &self.conductance
     }
 
@@ -101,8 +103,8 @@ impl SacSource {
     }
 }
 
-impl Source for SacSource {
-    fn add_row(&self, _t: f64, j: usize, v_row: &[f64], out: &mut [f64]) {
+impl<T: Real> Source<T> for SacSource<T> {
+    fn add_row(&self, _t: f64, j: usize, v_row: &[T], out: &mut [T]) {
         subtract_current(
             &self.conductance[j * self.nx..(j + 1) * self.nx],
             v_row,
@@ -118,9 +120,9 @@ impl Source for SacSource {
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn subtract_current(g: &[f64], v_row: &[f64], out: &mut [f64]) {
+fn subtract_current<T: Real>(g: &[T], v_row: &[T], out: &mut [T]) {
     for ((o, &v), &g) in out.iter_mut().zip(v_row).zip(g) {
-        *o = (-g).mul_add(v - 1.0, *o);
+        *o = (-g).mul_add(v - T::one(), *o);
     }
 }
 

@@ -326,11 +326,16 @@ impl Prerun {
         let grid = Grid::try_new(g.nx(), g.ny(), g.h(), g.origin())?;
         let [dxx, dyy] = self.conductivity;
         let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?.to_precision();
+        TissueStepper::try_new(self.model_in(), diffusion, self.scheme, self.dt)
+    }
+
+    /// The Aliev–Panfilov model in precision `T`, with the flush threshold of the
+    /// configuration if it is valid in `T`, else `T`'s default.
+    pub fn model_in<T: Real>(&self) -> AlievPanfilov<T> {
         let model = self.model.to_precision::<T>();
-        let model = model
+        model
             .with_flush_below(self.model.flush_below())
-            .unwrap_or(model);
-        TissueStepper::try_new(model, diffusion, self.scheme, self.dt)
+            .unwrap_or(model)
     }
 
     /// Runs the pre-run in [`Prerun::precision`] and returns the state at `t_end`, in

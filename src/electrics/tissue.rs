@@ -195,6 +195,39 @@ impl<T: Real> TissueState<T> {
         (self.t, self.v, self.states)
     }
 
+    /// Overwrites this state with `other`, its fields rounded to `T` (exact when `T` is
+    /// wider, or when `other`'s values came from `T`), without allocating.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] if the two states differ in size; [`Error::NonFinite`]
+    /// if a value overflows `T` (this state is then partly overwritten).
+    pub fn assign_rounded<U: Real>(&mut self, other: &TissueState<U>) -> Result<()> {
+        let sizes = [
+            ("potential", self.v.len(), other.v.len()),
+            ("ionic states", self.states.len(), other.states.len()),
+        ];
+        for (what, expected, found) in sizes {
+            if expected != found {
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected: format!("{expected} values"),
+                    found: format!("{found} values"),
+                });
+            }
+        }
+        let round = |dst: &mut [T], src: &[U]| {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d = T::narrow(s.widen());
+            }
+        };
+        round(&mut self.v, &other.v);
+        round(&mut self.states, &other.states);
+        check_finite("v", &self.v)?;
+        check_finite("ionic states", &self.states)?;
+        self.t = other.t;
+        Ok(())
+    }
+
     /// The same state with its fields rounded to `U` (exact when `U` is wider).
     ///
     /// # Errors
