@@ -202,34 +202,36 @@ impl DeformedConduction {
         }
     }
 
-    /// Writes the nodal `K` into the scratch arrays (rows in parallel).
+    /// Writes the nodal `K` into the scratch arrays, rows in parallel, each row also
+    /// checking `J > 0` (the first offending node, smallest flat index, is reported).
     fn nodal_tensors(&mut self, deformation: &Deformation) -> Result<()> {
         self.check_same_grid("deformation", deformation.grid())?;
-        let bad = deformation
-            .jacobian()
-            .iter()
-            .position(|&jac| !(jac > 0.0 && jac.is_finite()));
-        if let Some(idx) = bad {
-            return Err(Error::InvalidParameter {
-                name: "J = det F (prolonged deformation)",
-                value: deformation.jacobian()[idx],
-                reason: "must be finite and > 0 at every electrical node",
-            });
-        }
         let nx = self.grid.nx();
         let (conductivity, fibres) = (&self.conductivity, &self.fibres);
-        self.kxx
+        let jacobian = deformation.jacobian();
+        let bad = self
+            .kxx
             .par_chunks_mut(nx)
             .zip(self.kyy.par_chunks_mut(nx))
             .zip(self.kxy.par_chunks_mut(nx))
             .enumerate()
-            .for_each(|(j, ((kxx, kyy), kxy))| {
-                for i in 0..nx {
-                    let idx = j * nx + i;
+            .filter_map(|(j, ((kxx, kyy), kxy))| {
+                let row = j * nx..(j + 1) * nx;
+                for (i, idx) in row.clone().enumerate() {
                     let k = conductivity.pulled_back(&deformation.at(idx), &fibres.at(idx));
                     (kxx[i], kyy[i], kxy[i]) = (k.xx, k.yy, k.xy);
                 }
-            });
-        Ok(())
+                row.into_iter()
+                    .find(|&idx| !(jacobian[idx] > 0.0 && jacobian[idx].is_finite()))
+            })
+            .min();
+        match bad {
+            None => Ok(()),
+            Some(idx) => Err(Error::InvalidParameter {
+                name: "J = det F (prolonged deformation)",
+                value: jacobian[idx],
+                reason: "must be finite and > 0 at every electrical node",
+            }),
+        }
     }
 }

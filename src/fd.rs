@@ -266,13 +266,14 @@ impl SymmetricTensor {
 
     /// Whether the tensor is finite and positive semi-definite (`xx, yy >= 0` and
     /// `xx yy - xy^2 >= -1e-12 (xx + yy)^2`).
+    #[inline]
     pub fn is_finite_psd(&self) -> bool {
-        let finite = self.xx.is_finite() && self.yy.is_finite() && self.xy.is_finite();
+        let finite = self.xx.is_finite() & self.yy.is_finite() & self.xy.is_finite();
         let trace = self.xx + self.yy;
         finite
-            && self.xx >= 0.0
-            && self.yy >= 0.0
-            && self.xx * self.yy - self.xy * self.xy >= -Self::DET_TOLERANCE * trace * trace
+            & (self.xx >= 0.0)
+            & (self.yy >= 0.0)
+            & (self.xx * self.yy - self.xy * self.xy >= -Self::DET_TOLERANCE * trace * trace)
     }
 }
 
@@ -372,12 +373,30 @@ impl CornerTensors {
         }
     }
 
-    /// The first corner (smallest flat index) that is not finite and PSD.
+    /// The first corner (smallest flat index) that is not finite and PSD: blocks of
+    /// [`CornerTensors::BLOCK`] corners checked in parallel without branches, the first
+    /// failing block searched.
     fn first_invalid(&self) -> Option<usize> {
-        (0..self.xx.len())
-            .into_par_iter()
-            .find_first(|&n| !self.at(n).is_finite_psd())
+        let block = Self::BLOCK;
+        let failing = self
+            .xx
+            .par_chunks(block)
+            .zip(self.yy.par_chunks(block))
+            .zip(self.xy.par_chunks(block))
+            .position_first(|((xx, yy), xy)| {
+                !xx.iter()
+                    .zip(yy)
+                    .zip(xy)
+                    .fold(true, |valid, ((&xx, &yy), &xy)| {
+                        valid & SymmetricTensor { xx, yy, xy }.is_finite_psd()
+                    })
+            })?;
+        let start = failing * block;
+        (start..self.xx.len()).find(|&n| !self.at(n).is_finite_psd())
     }
+
+    /// Corners per block of [`CornerTensors::first_invalid`].
+    const BLOCK: usize = 4096;
 }
 
 impl TensorDiffusion {
@@ -455,11 +474,7 @@ impl<T: Real> TensorDiffusion<T> {
     /// As [`TensorDiffusion::from_nodal`].
     pub fn update_from_nodal(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
         self.check_lengths(kxx, kyy, kxy)?;
-        let g = self.grid;
-        let c = &mut self.corners;
-        for (nodal, corner) in [(kxx, &mut c.xx), (kyy, &mut c.yy), (kxy, &mut c.xy)] {
-            corner_means(&g, nodal, corner);
-        }
+        corner_means(&self.grid, [kxx, kyy, kxy], &mut self.corners);
         self.refill()
     }
 
@@ -560,21 +575,26 @@ fn row<T>(f: &[T], j: usize, nx: usize) -> &[T] {
     &f[j * nx..(j + 1) * nx]
 }
 
-/// Corner means of a nodal field: corner `(i + 1/2, j + 1/2)` (at the index of node
-/// `(i, j)`) is the mean of nodes `(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)`,
-/// periodic, rows in parallel.
-fn corner_means(grid: &Grid, nodal: &[f64], corner: &mut [f64]) {
+/// Corner means of the nodal fields `[Kxx, Kyy, Kxy]` into `corners`: corner
+/// `(i + 1/2, j + 1/2)` (at the index of node `(i, j)`) is the mean of nodes `(i, j),
+/// (i + 1, j), (i, j + 1), (i + 1, j + 1)`, periodic, rows in parallel.
+fn corner_means(grid: &Grid, nodal: [&[f64]; 3], corners: &mut CornerTensors) {
     let nx = grid.nx();
-    corner
+    corners
+        .xx
         .par_chunks_exact_mut(nx)
+        .zip(corners.yy.par_chunks_exact_mut(nx))
+        .zip(corners.xy.par_chunks_exact_mut(nx))
         .enumerate()
-        .for_each(|(j, out)| {
+        .for_each(|(j, ((xx, yy), xy))| {
             let jp = grid.neighbours_y(j).1;
-            let (here, above) = (&nodal[j * nx..(j + 1) * nx], &nodal[jp * nx..(jp + 1) * nx]);
-            let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
-            out[nx - 1] = mean(nx - 1, 0);
-            for (i, o) in out[..nx - 1].iter_mut().enumerate() {
-                *o = mean(i, i + 1);
+            for (field, out) in nodal.iter().zip([xx, yy, xy]) {
+                let (here, above) = (row(field, j, nx), row(field, jp, nx));
+                let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
+                out[nx - 1] = mean(nx - 1, 0);
+                for (i, o) in out[..nx - 1].iter_mut().enumerate() {
+                    *o = mean(i, i + 1);
+                }
             }
         });
 }

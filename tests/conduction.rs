@@ -139,7 +139,14 @@ fn rejects_bad_input() {
     let mut cond = DeformedConduction::try_new(grid, FIXED, FibreField::default()).unwrap();
     let mut op = cond.rigid_operator().unwrap();
     let before = op.clone();
-    assert!(cond.fill(&def, &mut op).is_err());
+    // the error gives J at the first inverted node (rows are checked in parallel)
+    let first = def.jacobian().iter().position(|&j| j <= 0.0).unwrap();
+    match cond.fill(&def, &mut op) {
+        Err(cardiomech::Error::InvalidParameter { value, .. }) => {
+            assert_eq!(value, def.jacobian()[first]);
+        }
+        other => panic!("expected an inverted-deformation error, got {other:?}"),
+    }
     assert_eq!(op, before);
 }
 

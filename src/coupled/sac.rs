@@ -11,6 +11,7 @@
 //! stretch form for the same current. The current enters the potential equation as
 //! `dv/dt = ... - I_sac`, explicitly in `v^n` (eq. (29)).
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::electrics::tissue::Source;
@@ -85,11 +86,18 @@ impl<T: Real> SacSource<T> {
         }
     }
 
-    /// Refills the conductance field from the fibre invariant `Ic` at every node.
+    /// Refills the conductance field from the fibre invariant `Ic` at every node (rows
+    /// in parallel).
     pub fn update(&mut self, ic: &[f64]) {
-        for (g, &c) in self.conductance.iter_mut().zip(ic) {
-            *g = T::narrow(self.sac.conductance(c));
-        }
+        let sac = self.sac;
+        self.conductance
+            .par_chunks_mut(self.nx)
+            .zip(ic.par_chunks(self.nx))
+            .for_each(|(g, ic)| {
+                for (g, &c) in g.iter_mut().zip(ic) {
+                    *g = T::narrow(sac.conductance(c));
+                }
+            });
     }
 
     /// The conductance field `g` (layout of [`crate::grid`]).
