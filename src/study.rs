@@ -146,6 +146,26 @@ impl Config {
         toml::to_string_pretty(self).expect("the configuration serialises to TOML")
     }
 
+    /// As [`Config::to_toml`], with every key written, also those a serialised
+    /// configuration leaves out at their default (the two `precision` keys), for
+    /// `cardiomech config --print-default`. Parses back to the same configuration.
+    pub fn to_toml_complete(&self) -> String {
+        let precisions = [
+            ("[electrics]\n", self.electrics.precision),
+            ("[coupling]\n", self.coupling.precision),
+        ];
+        precisions
+            .into_iter()
+            .fold(self.to_toml(), |text, (header, precision)| {
+                if precision.is_f64() {
+                    let key = format!("{header}precision = \"{}\"\n", precision.name());
+                    text.replacen(header, &key, 1)
+                } else {
+                    text
+                }
+            })
+    }
+
     /// The text that identifies the initial condition: the `[electrics]` table.
     fn init_key(&self) -> String {
         toml::to_string(&self.electrics).expect("the pre-run serialises to TOML")

@@ -116,6 +116,21 @@ fn an_f32_coupled_state_restarts_bitwise_from_a_checkpoint() {
 }
 
 #[test]
+fn the_complete_default_configuration_names_both_precisions_and_parses_back() {
+    let text = Config::default().to_toml_complete();
+    let tables: toml::Table = toml::from_str(&text).unwrap();
+    for table in ["electrics", "coupling"] {
+        assert_eq!(tables[table]["precision"].as_str(), Some("f64"), "{table}");
+    }
+    let parsed: Config = toml::from_str(&text).unwrap();
+    assert_eq!(parsed, Config::default());
+    let mut single = Config::default();
+    single.coupling.precision = Precision::F32;
+    let parsed: Config = toml::from_str(&single.to_toml_complete()).unwrap();
+    assert_eq!(parsed, single);
+}
+
+#[test]
 fn the_precision_key_selects_f32_and_is_left_out_when_f64() {
     let mut config = config();
     assert!(!config.to_toml().contains("precision"));
