@@ -23,6 +23,10 @@
 //! is the image of the reference fibre in the intermediate configuration,
 //! `Fo n / |Fo n|` (equal to `n` for the paper's `Fo = I + gamma n ⊗ n`).
 
+use super::batch::{
+    array, determinant, lanes, EnergyStressBatch, Lanes, MatLanes, PointBatch, ResponseBatch,
+    TangentLanes, LANES,
+};
 use super::{
     Mat2, MaterialPoint, PassiveEnergy, Response, StrainEnergy, Tangent, Vec2, VolumetricEnergy,
 };
@@ -156,6 +160,50 @@ impl ActivePart {
     }
 }
 
+/// [`cofactor`] per lane.
+#[inline(always)]
+fn cofactor_lanes(f: &MatLanes) -> MatLanes {
+    [f[3], f[2].map(|x| -x), f[1].map(|x| -x), f[0]]
+}
+
+/// [`add_volumetric_tangent`] per lane.
+#[inline(always)]
+fn add_volumetric_tangent_lanes(a: &mut TangentLanes, cof: &MatLanes, du: &Lanes, d2u: &Lanes) {
+    for r in 0..4 {
+        for c in 0..4 {
+            let (ar, vr, vc) = (&mut a[4 * r + c], &cof[r], &cof[c]);
+            *ar = lanes(|k| ar[k] + d2u[k] * vr[k] * vc[k]);
+        }
+    }
+    // D: +1 at (0, 3) and (3, 0), -1 at (1, 2) and (2, 1)
+    for entry in [3, 12] {
+        a[entry] = lanes(|k| a[entry][k] + du[k]);
+    }
+    for entry in [6, 9] {
+        a[entry] = lanes(|k| a[entry][k] - du[k]);
+    }
+}
+
+/// `P_passive + U' cof F` per lane: the stress of the composition.
+#[inline(always)]
+fn add_volumetric_stress(pulled: &MatLanes, du: &Lanes, cof: &MatLanes) -> MatLanes {
+    array(|e| lanes(|k| pulled[e][k] + du[k] * cof[e][k]))
+}
+
+impl<W: PassiveEnergy, U: VolumetricEnergy> ActiveStrain<W, U> {
+    /// `(U, U', U'')` at `J = det F`, per lane.
+    #[inline(always)]
+    fn volumetric_lanes(&self, f: &MatLanes) -> [Lanes; 3] {
+        let j = determinant(f);
+        let mut out = [[0.0; LANES]; 3];
+        for k in 0..LANES {
+            let (u, du, d2u) = self.volumetric.evaluate(j[k]);
+            (out[0][k], out[1][k], out[2][k]) = (u, du, d2u);
+        }
+        out
+    }
+}
+
 impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> {
     // inlined into the mechanics' per-target element loops
     #[inline(always)]
@@ -179,6 +227,34 @@ impl<W: PassiveEnergy, U: VolumetricEnergy> StrainEnergy for ActiveStrain<W, U> 
         let (w, s) = self.passive.energy_and_stress(&(f * g), &fibre);
         let (u, du, _) = self.volumetric.evaluate(f.determinant());
         (jo * w + u, jo * s * g.transpose() + du * cofactor(f))
+    }
+
+    /// The composition lane by lane: the passive law's pulled-back batch at the
+    /// precomputed active parts, and the volumetric terms (the formulas of `evaluate`).
+    #[inline(always)]
+    fn evaluate_batch(&self, f: &MatLanes, at: &PointBatch) -> ResponseBatch {
+        let passive = self.passive.pulled_back_batch(f, &at.active);
+        let [u, du, d2u] = self.volumetric_lanes(f);
+        let cof = cofactor_lanes(f);
+        let mut tangent = passive.tangent;
+        add_volumetric_tangent_lanes(&mut tangent, &cof, &du, &d2u);
+        ResponseBatch {
+            energy: lanes(|k| passive.energy[k] + u[k]),
+            stress: add_volumetric_stress(&passive.stress, &du, &cof),
+            tangent,
+        }
+    }
+
+    #[inline(always)]
+    fn energy_and_stress_batch(&self, f: &MatLanes, at: &PointBatch) -> EnergyStressBatch {
+        let passive = self
+            .passive
+            .pulled_back_energy_and_stress_batch(f, &at.active);
+        let [u, du, _] = self.volumetric_lanes(f);
+        EnergyStressBatch {
+            energy: lanes(|k| passive.energy[k] + u[k]),
+            stress: add_volumetric_stress(&passive.stress, &du, &cofactor_lanes(f)),
+        }
     }
 }
 

@@ -15,6 +15,7 @@ use nalgebra::{Matrix2, Matrix4, Vector2};
 
 pub mod active_strain;
 pub mod active_stress;
+pub mod batch;
 pub mod holzapfel_ogden;
 pub mod neo_hookean;
 pub mod rank_one;
@@ -23,6 +24,9 @@ pub mod strategies;
 
 pub use active_strain::{ActiveStrain, PaperMaterial};
 pub use active_stress::ActiveStress;
+pub use batch::{
+    ActiveBatch, EnergyStressBatch, MatLanes, PointBatch, ResponseBatch, VecLanes, LANES,
+};
 pub use holzapfel_ogden::HolzapfelOgden;
 pub use neo_hookean::{NeoHookean, QuadraticPenalty};
 
@@ -99,6 +103,24 @@ pub trait StrainEnergy: Send + Sync {
     fn tangent(&self, f: &Mat2, at: &MaterialPoint) -> Tangent {
         self.evaluate(f, at).tangent
     }
+
+    /// [`StrainEnergy::evaluate`] at the [`LANES`] points of a batch (the Gauss points
+    /// of an element), structure of arrays. Default: the per-point evaluation, lane by
+    /// lane; override it with a lane-wise closed form that vectorises (it must agree
+    /// with `evaluate` to round-off).
+    #[inline(always)]
+    fn evaluate_batch(&self, f: &MatLanes, at: &PointBatch) -> ResponseBatch {
+        ResponseBatch::from_points(|k| self.evaluate(&batch::mat_at(f, k), &at.point(k)))
+    }
+
+    /// [`StrainEnergy::energy_and_stress`] at the points of a batch (see
+    /// [`StrainEnergy::evaluate_batch`]).
+    #[inline(always)]
+    fn energy_and_stress_batch(&self, f: &MatLanes, at: &PointBatch) -> EnergyStressBatch {
+        EnergyStressBatch::from_points(|k| {
+            self.energy_and_stress(&batch::mat_at(f, k), &at.point(k))
+        })
+    }
 }
 
 /// A passive strain energy `W(Fe; n)` of the elastic part of the deformation
@@ -112,6 +134,56 @@ pub trait PassiveEnergy: Send + Sync {
     fn energy_and_stress(&self, fe: &Mat2, fibre: &Vec2) -> (f64, Mat2) {
         let r = self.evaluate(fe, fibre);
         (r.energy, r.stress)
+    }
+
+    /// [`PassiveEnergy::evaluate`] at the [`LANES`] points of a batch, structure of
+    /// arrays (`fibre` per point). Default: per point, lane by lane; override it with a
+    /// lane-wise closed form that vectorises (equal to `evaluate` to round-off).
+    #[inline(always)]
+    fn evaluate_batch(&self, fe: &MatLanes, fibre: &VecLanes) -> ResponseBatch {
+        ResponseBatch::from_points(|k| {
+            self.evaluate(&batch::mat_at(fe, k), &Vec2::new(fibre[0][k], fibre[1][k]))
+        })
+    }
+
+    /// [`PassiveEnergy::energy_and_stress`] at the points of a batch.
+    #[inline(always)]
+    fn energy_and_stress_batch(&self, fe: &MatLanes, fibre: &VecLanes) -> EnergyStressBatch {
+        EnergyStressBatch::from_points(|k| {
+            self.energy_and_stress(&batch::mat_at(fe, k), &Vec2::new(fibre[0][k], fibre[1][k]))
+        })
+    }
+
+    /// The passive part of the active-strain energy as a function of `F`, at the points
+    /// of a batch: `Jo W(F G)`, its stress `Jo S G^T` and tangent `Jo M^T C M`
+    /// ([`ActiveStrain`], paper eq. (27)). Default: [`PassiveEnergy::evaluate_batch`]
+    /// at `Fe = F G` and the pull-back; override it when the pulled-back form is
+    /// cheaper (the neo-Hookean `mu Jo (I ⊗ G G^T)`).
+    #[inline(always)]
+    fn pulled_back_batch(&self, f: &MatLanes, active: &ActiveBatch) -> ResponseBatch {
+        let fe = batch::mat_mul(f, &active.fo_inverse);
+        let r = self.evaluate_batch(&fe, &active.fibre);
+        ResponseBatch {
+            energy: batch::lanes(|k| active.jo[k] * r.energy[k]),
+            stress: batch::pull_back_stress(&r.stress, active),
+            tangent: batch::pull_back_tangent(&r.tangent, active),
+        }
+    }
+
+    /// `Jo W(F G)` and `Jo S G^T` at the points of a batch (see
+    /// [`PassiveEnergy::pulled_back_batch`]).
+    #[inline(always)]
+    fn pulled_back_energy_and_stress_batch(
+        &self,
+        f: &MatLanes,
+        active: &ActiveBatch,
+    ) -> EnergyStressBatch {
+        let fe = batch::mat_mul(f, &active.fo_inverse);
+        let r = self.energy_and_stress_batch(&fe, &active.fibre);
+        EnergyStressBatch {
+            energy: batch::lanes(|k| active.jo[k] * r.energy[k]),
+            stress: batch::pull_back_stress(&r.stress, active),
+        }
     }
 }
 

@@ -9,6 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::batch::{
+    lanes, mat_mul_transposed, ActiveBatch, EnergyStressBatch, Lanes, MatLanes, ResponseBatch,
+    VecLanes, LANES,
+};
 use super::{Mat2, PassiveEnergy, Response, Tangent, Vec2, VolumetricEnergy};
 use crate::error::{ensure_positive, Result};
 
@@ -46,6 +50,54 @@ impl PassiveEnergy for NeoHookean {
     #[inline]
     fn energy_and_stress(&self, fe: &Mat2, _fibre: &Vec2) -> (f64, Mat2) {
         (0.5 * self.mu * (fe.norm_squared() - 2.0), self.mu * fe)
+    }
+
+    #[inline(always)]
+    fn evaluate_batch(&self, fe: &MatLanes, fibre: &VecLanes) -> ResponseBatch {
+        let EnergyStressBatch { energy, stress } = self.energy_and_stress_batch(fe, fibre);
+        let mut tangent = [[0.0; LANES]; 16];
+        for r in 0..4 {
+            tangent[5 * r] = [self.mu; LANES];
+        }
+        ResponseBatch {
+            energy,
+            stress,
+            tangent,
+        }
+    }
+
+    #[inline(always)]
+    fn energy_and_stress_batch(&self, fe: &MatLanes, _fibre: &VecLanes) -> EnergyStressBatch {
+        // Fe : Fe summed in nalgebra's (column-major) order, as `norm_squared`
+        let i1: Lanes = lanes(|k| {
+            fe[0][k] * fe[0][k] + fe[2][k] * fe[2][k] + fe[1][k] * fe[1][k] + fe[3][k] * fe[3][k]
+        });
+        EnergyStressBatch {
+            energy: lanes(|k| 0.5 * self.mu * (i1[k] - 2.0)),
+            stress: fe.map(|e| lanes(|k| self.mu * e[k])),
+        }
+    }
+
+    /// The closed form `Jo W(F G)`, `mu Jo F G G^T`, `mu Jo (I ⊗ G G^T)`: the tangent's
+    /// blocks `(r, k)` are `mu Jo δ_rk G G^T` (`C = mu I` pulled back).
+    #[inline(always)]
+    fn pulled_back_batch(&self, f: &MatLanes, active: &ActiveBatch) -> ResponseBatch {
+        let EnergyStressBatch { energy, stress } =
+            self.pulled_back_energy_and_stress_batch(f, active);
+        let g = &active.fo_inverse;
+        let ggt = mat_mul_transposed(g, g);
+        let mut tangent = [[0.0; LANES]; 16];
+        for r in 0..2 {
+            for (e, block) in ggt.iter().enumerate() {
+                tangent[4 * (2 * r + e / 2) + 2 * r + e % 2] =
+                    lanes(|k| self.mu * active.jo[k] * block[k]);
+            }
+        }
+        ResponseBatch {
+            energy,
+            stress,
+            tangent,
+        }
     }
 }
 

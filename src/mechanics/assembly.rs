@@ -24,7 +24,10 @@
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use rayon::prelude::*;
 
-use crate::constitutive::{StrainEnergy, Tangent};
+use crate::constitutive::batch::{
+    array, determinant, lanes, tangent_at, MatLanes, TangentLanes, VecLanes,
+};
+use crate::constitutive::{StrainEnergy, Tangent, LANES};
 use crate::error::{Error, Result};
 
 use super::lattice::{Lattice, ELEMENT_DOFS, GAUSS_POINTS};
@@ -38,6 +41,11 @@ const ELEMENT_CHUNK: usize = 64;
 /// Shape gradients `dN_a/dX_j` at the quadrature points, `[g][a][j]` (the same for every
 /// element of the uniform lattice).
 type ShapeGradients = [[[f64; 2]; 4]; GAUSS_POINTS];
+
+/// The shape gradients as batch lanes over the quadrature points, `[a][j][g]`.
+type GradientLanes = [VecLanes; 4];
+
+const _: () = assert!(GAUSS_POINTS == LANES, "one batch lane per quadrature point");
 
 /// What one element contributes to the energy and the residual.
 #[derive(Clone, Copy, Debug)]
@@ -72,13 +80,15 @@ pub struct Assembler {
     /// element order.
     incidence: Vec<[usize; 4]>,
     grad: ShapeGradients,
+    grad_lanes: GradientLanes,
     weight: f64,
     values: Vec<f64>,
     residual: Vec<f64>,
     energy: f64,
     forces: Vec<ElementForces>,
-    /// `A = dP/dF` at every quadrature point of the last linearisation.
-    point_tangents: Vec<[Tangent; GAUSS_POINTS]>,
+    /// `A = dP/dF` at the quadrature points of every element (lanes) of the last
+    /// linearisation.
+    point_tangents: Vec<TangentLanes>,
     /// The sum of `point_tangents` over each element.
     element_tangents: Vec<Tangent>,
     /// Element results of the matrix-free product.
@@ -127,7 +137,9 @@ impl Assembler {
                 filled[p] += 1;
             }
         }
-        let grad = std::array::from_fn(|g| lattice.shape_gradients(g).map(|dn| [dn.x, dn.y]));
+        let grad: ShapeGradients =
+            std::array::from_fn(|g| lattice.shape_gradients(g).map(|dn| [dn.x, dn.y]));
+        let grad_lanes = std::array::from_fn(|a| std::array::from_fn(|j| lanes(|g| grad[g][a][j])));
         Ok(Self {
             pattern,
             slot_ptr,
@@ -135,12 +147,13 @@ impl Assembler {
             nodes,
             incidence,
             grad,
+            grad_lanes,
             weight: lattice.weight(),
             values: vec![0.0; nnz],
             residual: vec![0.0; n],
             energy: 0.0,
             forces: vec![ElementForces::default(); n_elements],
-            point_tangents: vec![[Tangent::zeros(); GAUSS_POINTS]; n_elements],
+            point_tangents: vec![[[0.0; LANES]; 16]; n_elements],
             element_tangents: vec![Tangent::zeros(); n_elements],
             products: vec![[0.0; ELEMENT_DOFS]; n_elements],
             stiffness: Vec::new(),
@@ -197,10 +210,11 @@ impl Assembler {
         problem: &MechanicsProblem<E>,
         u: &[f64],
     ) -> Result<()> {
+        let grad = &self.grad_lanes;
         self.forces
             .par_chunks_mut(ELEMENT_CHUNK)
             .enumerate()
-            .for_each(|(chunk, out)| residual_chunk(problem, u, chunk * ELEMENT_CHUNK, out));
+            .for_each(|(chunk, out)| residual_chunk(problem, u, grad, chunk * ELEMENT_CHUNK, out));
         self.finish_residual(problem.lattice())
     }
 
@@ -215,6 +229,7 @@ impl Assembler {
         u: &[f64],
     ) -> Result<()> {
         self.matrix_current = false;
+        let grad = &self.grad_lanes;
         self.forces
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.point_tangents.par_chunks_mut(ELEMENT_CHUNK))
@@ -222,7 +237,7 @@ impl Assembler {
             .enumerate()
             .for_each(|(chunk, ((out, tangents), sums))| {
                 let first = chunk * ELEMENT_CHUNK;
-                linearisation_chunk(problem, u, first, out, tangents, sums);
+                linearisation_chunk(problem, u, grad, first, out, tangents, sums);
             });
         self.finish_residual(problem.lattice())
     }
@@ -288,8 +303,8 @@ impl Assembler {
             .with_min_len(64)
             .for_each(|(k, tangents)| {
                 k.fill(0.0);
-                for (a, dn) in tangents.iter().zip(grad) {
-                    add_stiffness(k, a, dn, w);
+                for (g, dn) in grad.iter().enumerate() {
+                    add_stiffness(k, &tangent_at(tangents, g), dn, w);
                 }
             });
         let (ptr, sources, stiffness) = (&self.slot_ptr, &self.slot_sources, &self.stiffness);
@@ -346,7 +361,7 @@ impl Assembler {
     /// `K x = sum_e sum_g w B_g^T A_g B_g x_e` with `B_g x_e = dF` (elements in parallel,
     /// each node summed in a fixed order).
     pub fn apply_tangent(&mut self, x: &[f64], y: &mut [f64]) {
-        let (grad, w) = (&self.grad, self.weight);
+        let (grad, w) = (&self.grad_lanes, self.weight);
         self.products
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.point_tangents.par_chunks(ELEMENT_CHUNK))
@@ -390,11 +405,12 @@ fn sum_per_node(
 fn residual_chunk<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
+    grad: &GradientLanes,
     first: usize,
     out: &mut [ElementForces],
 ) {
     for (e, o) in (first..).zip(out) {
-        *o = element_forces(problem, u, e, None);
+        *o = element_forces(problem, u, grad, e, None);
     }
 }
 
@@ -408,63 +424,101 @@ fn residual_chunk<E: StrainEnergy>(
 fn linearisation_chunk<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
+    grad: &GradientLanes,
     first: usize,
     out: &mut [ElementForces],
-    tangents: &mut [[Tangent; GAUSS_POINTS]],
+    tangents: &mut [TangentLanes],
     sums: &mut [Tangent],
 ) {
     for (((e, o), a), sum) in (first..).zip(out).zip(tangents).zip(sums) {
-        *o = element_forces(problem, u, e, Some(a));
-        *sum = a.iter().fold(Tangent::zeros(), |s, t| s + t);
+        *o = element_forces(problem, u, grad, e, Some(a));
+        for (entry, point_values) in sum.iter_mut().zip(a) {
+            // the tangent is symmetric: its row-major entries are its column-major ones
+            *entry = point_values.iter().sum();
+        }
     }
 }
 
 /// Energy, residual and smallest `J` of element `e` at displacement `u`; with
-/// `tangents`, also `A = dP/dF` at its quadrature points.
+/// `tangents`, also `A = dP/dF` at its quadrature points. The quadrature points are
+/// the lanes of one batch evaluation of the energy.
 #[inline(always)]
 fn element_forces<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
+    grad: &GradientLanes,
     e: usize,
-    mut tangents: Option<&mut [Tangent; GAUSS_POINTS]>,
+    tangents: Option<&mut TangentLanes>,
 ) -> ElementForces {
     let lattice = problem.lattice();
     let w = lattice.weight();
     let ue = lattice.gather(u, &lattice.element_nodes(e));
-    let points = problem.points(e);
-    let body = problem.body_force(e);
+    let mut f = displacement_gradients(&ue, grad);
+    for diagonal in [0, 3] {
+        f[diagonal] = f[diagonal].map(|x| x + 1.0);
+    }
     let mut out = ElementForces::default();
-    for g in 0..GAUSS_POINTS {
-        let f = lattice.deformation_gradient(&ue, g);
-        let j = f.determinant();
+    for (g, &j) in determinant(&f).iter().enumerate() {
         if !(j > out.min_jacobian.0) {
             out.min_jacobian = (j, g);
         }
-        let (energy, stress) = match tangents.as_deref_mut() {
-            Some(a) => {
-                let resp = problem.energy().evaluate(&f, &points[g]);
-                a[g] = resp.tangent;
-                (resp.energy, resp.stress)
-            }
-            None => problem.energy().energy_and_stress(&f, &points[g]),
-        };
-        out.energy += w * energy;
-        for (a, dna) in lattice.shape_gradients(g).iter().enumerate() {
-            for c in 0..2 {
-                out.residual[2 * a + c] += w * (stress[(c, 0)] * dna.x + stress[(c, 1)] * dna.y);
-            }
+    }
+    let (at, energy) = (problem.point_batch(e), problem.energy());
+    let (psi, stress) = match tangents {
+        Some(a) => {
+            let r = energy.evaluate_batch(&f, at);
+            *a = r.tangent;
+            (r.energy, r.stress)
         }
-        if let Some(b) = body {
+        None => {
+            let r = energy.energy_and_stress_batch(&f, at);
+            (r.energy, r.stress)
+        }
+    };
+    out.energy = psi.iter().map(|&p| w * p).sum();
+    out.residual = nodal_forces(&stress, grad, w);
+    if let Some(b) = problem.body_force(e) {
+        for (g, bg) in b.iter().enumerate() {
             let n = lattice.shape(g);
             for a in 0..4 {
                 for c in 0..2 {
-                    out.residual[2 * a + c] -= w * n[a] * b[g][c];
-                    out.energy -= w * n[a] * b[g][c] * ue[2 * a + c];
+                    out.residual[2 * a + c] -= w * n[a] * bg[c];
+                    out.energy -= w * n[a] * bg[c] * ue[2 * a + c];
                 }
             }
         }
     }
     out
+}
+
+/// `grad x = sum_b x_b ⊗ grad N_b` at the quadrature points (lanes) of an element with
+/// corner values `xe` (flattened `2 b + d`).
+#[inline(always)]
+fn displacement_gradients(xe: &[f64; ELEMENT_DOFS], grad: &GradientLanes) -> MatLanes {
+    let mut df = [[0.0; LANES]; 4];
+    for (xb, gb) in xe.chunks_exact(2).zip(grad) {
+        for (d, &x) in xb.iter().enumerate() {
+            for (l, gl) in gb.iter().enumerate() {
+                let entry = &mut df[2 * d + l];
+                for (e, &dn) in entry.iter_mut().zip(gl) {
+                    *e += x * dn;
+                }
+            }
+        }
+    }
+    df
+}
+
+/// `r_{a c} = w sum_g P_g[c j] dN_a/dX_j(X_g)`: the nodal forces of a stress given at
+/// the quadrature points (lanes) of an element.
+#[inline(always)]
+fn nodal_forces(stress: &MatLanes, grad: &GradientLanes, w: f64) -> [f64; ELEMENT_DOFS] {
+    array(|dof| {
+        let (a, c) = (dof / 2, dof % 2);
+        let at_points =
+            lanes(|g| stress[2 * c][g] * grad[a][0][g] + stress[2 * c + 1][g] * grad[a][1][g]);
+        w * at_points.iter().sum::<f64>()
+    })
 }
 
 /// [`element_product`] over a chunk of elements. Compiled for AVX-512, AVX2 and NEON
@@ -478,51 +532,41 @@ fn element_forces<E: StrainEnergy>(
 fn element_products(
     x: &[f64],
     nodes: &[[usize; 4]],
-    tangents: &[[Tangent; GAUSS_POINTS]],
-    grad: &ShapeGradients,
+    tangents: &[TangentLanes],
+    grad: &GradientLanes,
     w: f64,
     out: &mut [[f64; ELEMENT_DOFS]],
 ) {
-    for ((o, t), n) in out.iter_mut().zip(tangents).zip(nodes) {
-        *o = element_product(x, n, t, grad, w);
+    for ((o, a), n) in out.iter_mut().zip(tangents).zip(nodes) {
+        *o = element_product(x, n, a, grad, w);
     }
 }
 
 /// `(K_e x_e)_{a c} = sum_g w dN_a/dX_j A_g[(2c + j), (2d + l)] dF_{d l}` with
-/// `dF = sum_b x_{b d} dN_b/dX_l`: the element's part of the matrix-free product.
+/// `dF = sum_b x_{b d} dN_b/dX_l`: the element's part of the matrix-free product, the
+/// nodal forces of the stress increment `dP = A dF` (quadrature points as lanes).
 #[inline(always)]
 fn element_product(
     x: &[f64],
     nodes: &[usize; 4],
-    tangents: &[Tangent; GAUSS_POINTS],
-    grad: &ShapeGradients,
+    a: &TangentLanes,
+    grad: &GradientLanes,
     w: f64,
 ) -> [f64; ELEMENT_DOFS] {
-    let xe: [[f64; 2]; 4] = nodes.map(|p| [x[2 * p], x[2 * p + 1]]);
-    let mut out = [0.0; ELEMENT_DOFS];
-    for (a, dn) in tangents.iter().zip(grad) {
-        // dF = sum_b x_b ⊗ grad N_b, flattened row-major
-        let mut df = [0.0; 4];
-        for (xb, dnb) in xe.iter().zip(dn) {
-            df[0] += xb[0] * dnb[0];
-            df[1] += xb[0] * dnb[1];
-            df[2] += xb[1] * dnb[0];
-            df[3] += xb[1] * dnb[1];
-        }
-        // dP = w A dF (nalgebra stores A column-major: a.data.0[col][row])
-        let cols = &a.data.0;
-        let mut dp = [0.0; 4];
-        for (col, &d) in cols.iter().zip(&df) {
-            for (p, &entry) in dp.iter_mut().zip(col) {
-                *p += entry * d;
-            }
-        }
-        for (o, dna) in out.chunks_exact_mut(2).zip(dn) {
-            o[0] += w * (dp[0] * dna[0] + dp[1] * dna[1]);
-            o[1] += w * (dp[2] * dna[0] + dp[3] * dna[1]);
-        }
+    let mut xe = [0.0; ELEMENT_DOFS];
+    for (pair, &p) in xe.chunks_exact_mut(2).zip(nodes) {
+        pair.copy_from_slice(&x[2 * p..2 * p + 2]);
     }
-    out
+    let df = displacement_gradients(&xe, grad);
+    let dp: MatLanes = array(|r| {
+        lanes(|g| {
+            a[4 * r][g] * df[0][g]
+                + a[4 * r + 1][g] * df[1][g]
+                + a[4 * r + 2][g] * df[2][g]
+                + a[4 * r + 3][g] * df[3][g]
+        })
+    });
+    nodal_forces(&dp, grad, w)
 }
 
 /// `K_{(a c), (b d)} += w sum_{j l} dN_a/dX_j A[(2c + j), (2d + l)] dN_b/dX_l` into the

@@ -1,6 +1,6 @@
 //! The quasi-static problem: lattice, strain energy, fibres, activation, body force.
 
-use crate::constitutive::{MaterialPoint, StrainEnergy, Vec2};
+use crate::constitutive::{MaterialPoint, PointBatch, StrainEnergy, Vec2};
 use crate::error::{Error, Result};
 use crate::fibres::FibreField;
 use crate::grid::{check_finite, Grid};
@@ -33,6 +33,8 @@ pub struct MechanicsProblem<E> {
     fibres: FibreField,
     gamma: Vec<f64>,
     points: Vec<[MaterialPoint; GAUSS_POINTS]>,
+    /// `points` as batches (structure of arrays), what the element loops read.
+    batches: Vec<PointBatch>,
     body_force: Option<Vec<[Vec2; GAUSS_POINTS]>>,
 }
 
@@ -46,6 +48,7 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
         let lattice = Lattice::new(grid);
         let mut problem = Self {
             points: Vec::with_capacity(lattice.n_elements()),
+            batches: Vec::with_capacity(lattice.n_elements()),
             gamma: grid.zeros(),
             lattice,
             energy,
@@ -130,6 +133,8 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
                 }
             })
         }));
+        self.batches.clear();
+        self.batches.extend(self.points.iter().map(PointBatch::of));
     }
 
     /// The Q1 lattice.
@@ -166,6 +171,12 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
     #[inline]
     pub fn points(&self, e: usize) -> &[MaterialPoint; GAUSS_POINTS] {
         &self.points[e]
+    }
+
+    /// The material points of element `e` as a batch (see [`crate::constitutive::batch`]).
+    #[inline]
+    pub fn point_batch(&self, e: usize) -> &PointBatch {
+        &self.batches[e]
     }
 
     /// Body force at the Gauss points of element `e`, if any.
