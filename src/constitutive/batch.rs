@@ -71,7 +71,7 @@ pub struct ActiveBatch {
 
 impl ActiveBatch {
     /// The active parts of `Fo` with reference fibres `n` (the per-point formulas of
-    /// [`super::ActiveStrain::evaluate`]: `G = adj(Fo) / Jo`). A singular `Fo` gives
+    /// `ActiveStrain::evaluate` ([`super::active_strain`]: `G = adj(Fo) / Jo`)). A singular `Fo` gives
     /// non-finite values, which the solver reports as a non-finite residual.
     pub fn of(fo: &MatLanes, n: &VecLanes) -> Self {
         let jo = determinant(fo);
