@@ -42,6 +42,15 @@ fn diffusion(c: &mut Criterion) {
     g.bench_function("TensorDiffusion::apply", |b| {
         b.iter(|| tensor.apply(black_box(&v), &mut out))
     });
+    let (v32, mut out32): (Vec<f32>, Vec<f32>) =
+        (v.iter().map(|&x| x as f32).collect(), vec![0.0; grid.len()]);
+    let (five32, tensor32) = (five.to_precision::<f32>(), tensor.to_precision::<f32>());
+    g.bench_function("ConstantDiagonal::apply f32", |b| {
+        b.iter(|| five32.apply(black_box(&v32), &mut out32))
+    });
+    g.bench_function("TensorDiffusion::apply f32", |b| {
+        b.iter(|| tensor32.apply(black_box(&v32), &mut out32))
+    });
     g.finish();
 
     let mut g = c.benchmark_group("per mechanics interval 200x200");

@@ -217,9 +217,19 @@ impl DeformedConduction {
             .enumerate()
             .filter_map(|(j, ((kxx, kyy), kxy))| {
                 let row = j * nx..(j + 1) * nx;
-                for (i, idx) in row.clone().enumerate() {
-                    let k = conductivity.pulled_back(&deformation.at(idx), &fibres.at(idx));
-                    (kxx[i], kyy[i], kxy[i]) = (k.xx, k.yy, k.xy);
+                let mut store =
+                    |i: usize, k: SymmetricTensor| (kxx[i], kyy[i], kxy[i]) = (k.xx, k.yy, k.xy);
+                match conductivity {
+                    // D does not depend on F: one tensor for the row, no fibre lookups
+                    Conductivity::Fixed { dxx, dyy } => {
+                        let d = SymmetricTensor::diagonal(*dxx, *dyy);
+                        for_each_node(deformation, row.clone(), |i, f| store(i, pull_back(f, &d)));
+                    }
+                    Conductivity::FibreAligned { .. } => {
+                        for_each_node(deformation, row.clone(), |i, f| {
+                            store(i, conductivity.pulled_back(f, &fibres.at(row.start + i)));
+                        });
+                    }
                 }
                 row.into_iter()
                     .find(|&idx| !(jacobian[idx] > 0.0 && jacobian[idx].is_finite()))
@@ -233,5 +243,26 @@ impl DeformedConduction {
                 reason: "must be finite and > 0 at every electrical node",
             }),
         }
+    }
+}
+
+/// Calls `visit(i, F)` for the nodes `row` (a range of flat indices) of `deformation`,
+/// `i` counted from the start of the range, reading the four components of `F` as
+/// slices (no per-node bounds checks).
+#[inline(always)]
+fn for_each_node(
+    deformation: &Deformation,
+    row: std::ops::Range<usize>,
+    mut visit: impl FnMut(usize, &Mat2),
+) {
+    let component = |r, c| &deformation.component(r, c)[row.clone()];
+    let (f11, f12, f21, f22) = (
+        component(0, 0),
+        component(0, 1),
+        component(1, 0),
+        component(1, 1),
+    );
+    for (i, (((&a, &b), &c), &d)) in f11.iter().zip(f12).zip(f21).zip(f22).enumerate() {
+        visit(i, &Mat2::new(a, b, c, d));
     }
 }

@@ -136,12 +136,17 @@ impl Taps {
     /// `out` (both of length `nx`).
     fn along_columns(&self, input: &[f64], nx: usize, out: &mut [f64]) {
         for (o, row_out) in out.chunks_exact_mut(nx).enumerate() {
-            row_out.fill(0.0);
-            for k in o * self.taps..(o + 1) * self.taps {
-                let (s, w) = (self.src[k], self.weight[k]);
-                for (value, x) in row_out.iter_mut().zip(&input[s * nx..(s + 1) * nx]) {
-                    *value += w * x;
-                }
+            self.column_output(o, input, nx, row_out);
+        }
+    }
+
+    /// Output row `o` of [`Taps::along_columns`].
+    fn column_output(&self, o: usize, input: &[f64], nx: usize, row_out: &mut [f64]) {
+        row_out.fill(0.0);
+        for k in o * self.taps..(o + 1) * self.taps {
+            let (s, w) = (self.src[k], self.weight[k]);
+            for (value, x) in row_out.iter_mut().zip(&input[s * nx..(s + 1) * nx]) {
+                *value += w * x;
             }
         }
     }
@@ -239,24 +244,6 @@ impl Deformation {
             .map(|j| (j - 1.0).abs())
             .fold((0.0_f64, 0.0), |(m, s), d| (m.max(d), s + d));
         (max, sum / self.jacobian.len() as f64)
-    }
-
-    /// Recomputes `J` and `Ic` from `F` (rows in parallel).
-    fn update_invariants(&mut self, fibres: &FibreField) {
-        let nx = self.grid.nx();
-        let f = &self.f;
-        self.jacobian
-            .par_chunks_mut(nx)
-            .zip(self.fibre_invariant.par_chunks_mut(nx))
-            .enumerate()
-            .for_each(|(j, (jac, ic))| {
-                for (i, (jac, ic)) in jac.iter_mut().zip(ic).enumerate() {
-                    let idx = j * nx + i;
-                    let f = Mat2::new(f[0][idx], f[1][idx], f[2][idx], f[3][idx]);
-                    *jac = f.determinant();
-                    *ic = (f * fibres.at(idx)).norm_squared();
-                }
-            });
     }
 }
 
@@ -378,15 +365,35 @@ impl Transfer {
     ) -> Result<()> {
         self.check_fine("deformation", out.grid())?;
         fibres.check_grid(self.fine())?;
-        let prolongation = &self.prolongation;
-        f_coarse
-            .par_iter()
-            .zip(out.f.par_iter_mut())
-            .zip(self.prolongation_scratch.par_iter_mut())
-            .try_for_each(|((c, f), scratch)| {
-                prolongation.apply("deformation gradient", c, f, scratch)
-            })?;
-        out.update_invariants(fibres);
+        let p = &self.prolongation;
+        for (c, scratch) in f_coarse.iter().zip(&mut self.prolongation_scratch) {
+            p.input.check_len("deformation gradient", c)?;
+            p.along_x.along_rows(c, p.input.nx(), scratch);
+        }
+        // then, one fine row at a time: the four components along Y, J and Ic
+        let nx = p.output.nx();
+        let scratch = &self.prolongation_scratch;
+        let [f11, f12, f21, f22] = &mut out.f;
+        f11.par_chunks_mut(nx)
+            .zip(f12.par_chunks_mut(nx))
+            .zip(f21.par_chunks_mut(nx))
+            .zip(f22.par_chunks_mut(nx))
+            .zip(out.jacobian.par_chunks_mut(nx))
+            .zip(out.fibre_invariant.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(j, (((((f11, f12), f21), f22), jac), ic))| {
+                for (f, scratch) in [&mut *f11, &mut *f12, &mut *f21, &mut *f22]
+                    .into_iter()
+                    .zip(scratch)
+                {
+                    p.along_y.column_output(j, scratch, nx, f);
+                }
+                for i in 0..nx {
+                    let f = Mat2::new(f11[i], f12[i], f21[i], f22[i]);
+                    jac[i] = f.determinant();
+                    ic[i] = (f * fibres.at(j * nx + i)).norm_squared();
+                }
+            });
         Ok(())
     }
 
