@@ -54,6 +54,7 @@
 
 use std::sync::Arc;
 
+use rayon::prelude::*;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
@@ -124,7 +125,8 @@ pub struct Correlator {
     rows: Vec<Complex<f64>>,
     /// Transposed spectra, `kx * ny + j` (columns contiguous for the Y transforms).
     columns: Vec<Complex<f64>>,
-    scratch: Vec<Complex<f64>>,
+    /// One scratch buffer per band of rows or columns transformed in parallel.
+    scratch: Vec<Vec<Complex<f64>>>,
 }
 
 impl std::fmt::Debug for Correlator {
@@ -150,6 +152,11 @@ impl Correlator {
     /// well above the round-off of a mean removal on grids of up to ~10^6 nodes, well
     /// below any physical amplitude.
     pub const NORM_FLOOR: f64 = 1e-9;
+
+    /// Bands of rows (or columns) whose 1D transforms run as one parallel task each: a
+    /// fixed number, so the work split, and every transform, is the same whatever the
+    /// thread count (each 1D transform is computed alone, so the results are too).
+    const BANDS: usize = 4;
 
     /// Plans the transforms for `grid` and stores the spectrum of `reference` (the map
     /// `v(., 0)`, layout `j * nx + i`).
@@ -191,7 +198,7 @@ impl Correlator {
             real: vec![0.0; grid.len()],
             rows: vec![zero; ny * bins],
             columns: vec![zero; ny * bins],
-            scratch: vec![zero; scratch_len],
+            scratch: vec![vec![zero; scratch_len]; Self::BANDS],
         };
         let norms = correlator.load("reference map", reference)?;
         if norms.norm <= Self::NORM_FLOOR * norms.raw {
@@ -310,43 +317,84 @@ impl Correlator {
 
     /// 2D forward DFT of `self.real` into `self.columns` (column-major spectrum).
     fn forward(&mut self) {
-        let (nx, bins) = (self.grid.nx(), self.bins);
-        for (row, spectrum) in self
-            .real
-            .chunks_exact_mut(nx)
-            .zip(self.rows.chunks_exact_mut(bins))
-        {
-            self.row_forward
-                .process_with_scratch(row, spectrum, &mut self.scratch)
-                .expect("buffer lengths are fixed at construction");
-        }
-        transpose(&self.rows, &mut self.columns, self.grid.ny(), bins);
-        self.column_forward
-            .process_with_scratch(&mut self.columns, &mut self.scratch);
+        let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
+        let rows_per_band = ny.div_ceil(Self::BANDS);
+        let row_forward = &self.row_forward;
+        self.real
+            .par_chunks_mut(rows_per_band * nx)
+            .zip(self.rows.par_chunks_mut(rows_per_band * bins))
+            .zip(self.scratch.par_iter_mut())
+            .for_each(|((real, spectra), scratch)| {
+                for (row, spectrum) in real
+                    .chunks_exact_mut(nx)
+                    .zip(spectra.chunks_exact_mut(bins))
+                {
+                    row_forward
+                        .process_with_scratch(row, spectrum, scratch)
+                        .expect("buffer lengths are fixed at construction");
+                }
+            });
+        transpose(&self.rows, &mut self.columns, ny, bins);
+        columns_in_bands(
+            &*self.column_forward,
+            &mut self.columns,
+            ny,
+            bins,
+            &mut self.scratch,
+        );
     }
 
     /// 2D inverse DFT (unnormalised) of `self.columns` into `self.real`.
     fn inverse(&mut self) {
         let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
-        self.column_inverse
-            .process_with_scratch(&mut self.columns, &mut self.scratch);
+        columns_in_bands(
+            &*self.column_inverse,
+            &mut self.columns,
+            ny,
+            bins,
+            &mut self.scratch,
+        );
         transpose(&self.columns, &mut self.rows, bins, ny);
-        for (spectrum, row) in self
-            .rows
-            .chunks_exact_mut(bins)
-            .zip(self.real.chunks_exact_mut(nx))
-        {
-            // The X transform of a real field is real at kx = 0 (and kx = nx/2): drop the
-            // round-off imaginary parts the real inverse transform expects to be zero.
-            spectrum[0].im = 0.0;
-            if nx.is_multiple_of(2) {
-                spectrum[bins - 1].im = 0.0;
-            }
-            self.row_inverse
-                .process_with_scratch(spectrum, row, &mut self.scratch)
-                .expect("buffer lengths are fixed at construction");
-        }
+        let rows_per_band = ny.div_ceil(Self::BANDS);
+        let row_inverse = &self.row_inverse;
+        self.rows
+            .par_chunks_mut(rows_per_band * bins)
+            .zip(self.real.par_chunks_mut(rows_per_band * nx))
+            .zip(self.scratch.par_iter_mut())
+            .for_each(|((spectra, real), scratch)| {
+                for (spectrum, row) in spectra
+                    .chunks_exact_mut(bins)
+                    .zip(real.chunks_exact_mut(nx))
+                {
+                    // The X transform of a real field is real at kx = 0 (and kx = nx/2):
+                    // drop the round-off imaginary parts the real inverse transform
+                    // expects to be zero.
+                    spectrum[0].im = 0.0;
+                    if nx.is_multiple_of(2) {
+                        spectrum[bins - 1].im = 0.0;
+                    }
+                    row_inverse
+                        .process_with_scratch(spectrum, row, scratch)
+                        .expect("buffer lengths are fixed at construction");
+                }
+            });
     }
+}
+
+/// Runs `fft` (length `len`) on each of the `count` contiguous columns of `columns`,
+/// in [`Correlator::BANDS`] parallel bands of whole columns, one scratch buffer each.
+fn columns_in_bands(
+    fft: &dyn Fft<f64>,
+    columns: &mut [Complex<f64>],
+    len: usize,
+    count: usize,
+    scratch: &mut [Vec<Complex<f64>>],
+) {
+    let per_band = count.div_ceil(Correlator::BANDS);
+    columns
+        .par_chunks_mut(per_band * len)
+        .zip(scratch.par_iter_mut())
+        .for_each(|(band, scratch)| fft.process_with_scratch(band, scratch));
 }
 
 /// `dst[c * rows + r] = src[r * cols + c]` for a `rows x cols` row-major `src`.
