@@ -14,8 +14,8 @@ use super::{Mat2, MaterialPoint, Response, Tangent, Vec2};
 /// Points per batch: the 2 x 2 Gauss points of a Q1 element.
 pub const LANES: usize = 4;
 
-/// One scalar per point of a batch.
-pub type Lanes = [f64; LANES];
+/// One scalar (by default; one `T`) per point of a batch.
+pub type Lanes<T = f64> = [T; LANES];
 
 /// A 2x2 matrix per point of a batch: `m[2 i + j][k]` is entry `(i, j)` at point `k`.
 pub type MatLanes = [Lanes; 4];
@@ -89,7 +89,13 @@ impl ActiveBatch {
 impl PointBatch {
     /// The batch of `points`.
     pub fn of(points: &[MaterialPoint; LANES]) -> Self {
-        let (fo, fibre) = (mat_lanes(|k| points[k].fo), vec_lanes(|k| points[k].fibre));
+        Self::from_points(|k| points[k])
+    }
+
+    /// The batch of the points `point(k)`.
+    #[inline(always)]
+    pub fn from_points(point: impl Fn(usize) -> MaterialPoint) -> Self {
+        let (fo, fibre) = (mat_lanes(|k| point(k).fo), vec_lanes(|k| point(k).fibre));
         Self {
             fo,
             fibre,

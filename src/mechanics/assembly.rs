@@ -24,9 +24,7 @@
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use rayon::prelude::*;
 
-use crate::constitutive::batch::{
-    array, determinant, lanes, tangent_at, MatLanes, TangentLanes, VecLanes,
-};
+use crate::constitutive::batch::{array, determinant, lanes, Lanes, MatLanes, TangentLanes};
 use crate::constitutive::{StrainEnergy, Tangent, LANES};
 use crate::error::{Error, Result};
 
@@ -35,38 +33,90 @@ use super::problem::MechanicsProblem;
 
 const ELEMENT_ENTRIES: usize = ELEMENT_DOFS * ELEMENT_DOFS;
 
-/// Elements per parallel task of the element loops.
-const ELEMENT_CHUNK: usize = 64;
+/// Element blocks (of [`LANES`] elements) per parallel task of the element loops.
+const BLOCK_CHUNK: usize = 16;
+
+/// Entries of the upper triangle of a symmetric 4x4 tangent.
+const SYMMETRIC_ENTRIES: usize = 10;
+
+/// `(r, c)`, `r <= c`, of the stored entries of a symmetric tangent, row by row.
+const UPPER: [(usize, usize); SYMMETRIC_ENTRIES] = [
+    (0, 0),
+    (0, 1),
+    (0, 2),
+    (0, 3),
+    (1, 1),
+    (1, 2),
+    (1, 3),
+    (2, 2),
+    (2, 3),
+    (3, 3),
+];
+
+/// Position in [`UPPER`] of entry `(r, c)` of a symmetric tangent (either triangle).
+const fn upper_index(r: usize, c: usize) -> usize {
+    let (r, c) = if r <= c { (r, c) } else { (c, r) };
+    r * 4 - r * (r + 1) / 2 + c
+}
+
+/// The upper triangle of a symmetric tangent at the lanes of a block.
+type SymmetricLanes = [Lanes; SYMMETRIC_ENTRIES];
+
+/// One value per local dof (`2 a + c`) at the lanes (elements) of a block.
+type DofLanes = [Lanes; ELEMENT_DOFS];
 
 /// Shape gradients `dN_a/dX_j` at the quadrature points, `[g][a][j]` (the same for every
 /// element of the uniform lattice).
 type ShapeGradients = [[[f64; 2]; 4]; GAUSS_POINTS];
 
-/// The shape gradients as batch lanes over the quadrature points, `[a][j][g]`.
-type GradientLanes = [VecLanes; 4];
-
-const _: () = assert!(GAUSS_POINTS == LANES, "one batch lane per quadrature point");
-
-/// What one element contributes to the energy and the residual.
-#[derive(Clone, Copy, Debug)]
-struct ElementForces {
-    energy: f64,
-    residual: [f64; ELEMENT_DOFS],
-    /// Smallest `J` over the Gauss points and the Gauss point where it occurs.
-    min_jacobian: (f64, usize),
+/// What is fixed about the element loops: shape gradients, weight, and the corner
+/// nodes of every block.
+#[derive(Clone, Debug)]
+struct Geometry {
+    grad: ShapeGradients,
+    /// `w grad`, the test-function side of the nodal forces.
+    weighted_grad: ShapeGradients,
+    weight: f64,
+    /// Corner `a` of the element in lane `k` of block `b`: `block_nodes[b][a][k]`.
+    block_nodes: Vec<[Lanes<usize>; 4]>,
 }
 
-impl Default for ElementForces {
+/// What the elements of a block contribute to the energy, and their smallest `J`.
+#[derive(Clone, Copy, Debug)]
+struct BlockSummary {
+    /// Energy per element (lane).
+    energy: Lanes,
+    /// Smallest `J` over the Gauss points of each element...
+    min_jacobian: Lanes,
+    /// ... and the Gauss point where it occurs.
+    min_point: Lanes<usize>,
+}
+
+impl Default for BlockSummary {
     fn default() -> Self {
         Self {
-            energy: 0.0,
-            residual: [0.0; ELEMENT_DOFS],
-            min_jacobian: (f64::INFINITY, 0),
+            energy: [0.0; LANES],
+            min_jacobian: [f64::INFINITY; LANES],
+            min_point: [0; LANES],
         }
     }
 }
 
+/// The linearisation of a block: `A = dP/dF` (upper triangle) at each Gauss point, and
+/// its sum over the Gauss points (for the mean tangent).
+#[derive(Clone, Copy, Debug, Default)]
+struct BlockTangents {
+    points: [SymmetricLanes; GAUSS_POINTS],
+    sum: SymmetricLanes,
+}
+
 /// The residual/tangent assembler of a lattice: pattern, slot map and buffers, built once.
+///
+/// The element loops run over *blocks* of [`LANES`] consecutive elements, one element
+/// per lane (see [`Lattice::block_elements`]): every operation of an element is then a
+/// vertical one on lanes, which the compiler vectorises, and the energy is evaluated
+/// for the blocks' elements at one Gauss point at a time. The tangents are stored as
+/// their upper triangles (`A` is the Hessian of `Psi`, symmetric).
 #[derive(Clone, Debug)]
 pub struct Assembler {
     pattern: SymbolicSparseColMat<usize>,
@@ -74,25 +124,21 @@ pub struct Assembler {
     /// (`64 e + entry`) of the element-matrix entries that add into it.
     slot_ptr: Vec<usize>,
     slot_sources: Vec<usize>,
-    /// Corner nodes of every element.
-    nodes: Vec<[usize; 4]>,
-    /// For every node, the `(element, corner)` pairs touching it as `4 e + a`, in
-    /// element order.
-    incidence: Vec<[usize; 4]>,
-    grad: ShapeGradients,
-    grad_lanes: GradientLanes,
-    weight: f64,
+    geometry: Geometry,
+    /// For every node, where the blocks' per-dof buffers ([`DofLanes`], flattened) hold
+    /// component 0 of the `(element, corner)` contributions touching it, in element
+    /// order (component 1 is [`LANES`] further).
+    node_sources: Vec<[usize; 4]>,
+    n_elements: usize,
     values: Vec<f64>,
     residual: Vec<f64>,
     energy: f64,
-    forces: Vec<ElementForces>,
-    /// `A = dP/dF` at the quadrature points of every element (lanes) of the last
-    /// linearisation.
-    point_tangents: Vec<TangentLanes>,
-    /// The sum of `point_tangents` over each element.
-    element_tangents: Vec<Tangent>,
-    /// Element results of the matrix-free product.
-    products: Vec<[f64; ELEMENT_DOFS]>,
+    summaries: Vec<BlockSummary>,
+    block_residuals: Vec<DofLanes>,
+    /// The point tangents of the last linearisation, per block.
+    tangents: Vec<BlockTangents>,
+    /// Block results of the matrix-free product.
+    products: Vec<DofLanes>,
     /// Element matrices (allocated on the first [`Assembler::ensure_matrix`]).
     stiffness: Vec<f64>,
     /// Whether `values` holds the matrix of the last linearisation.
@@ -127,35 +173,44 @@ impl Assembler {
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         let (slot_ptr, slot_sources) = Self::slot_sources(lattice, &pattern)?;
         let nnz = pattern.row_idx().len();
-        let n_elements = lattice.n_elements();
-        let nodes: Vec<[usize; 4]> = (0..n_elements).map(|e| lattice.element_nodes(e)).collect();
-        let mut incidence = vec![[0; 4]; grid.len()];
+        let (n_elements, n_blocks) = (lattice.n_elements(), lattice.n_blocks());
+        let mut node_sources = vec![[0; 4]; grid.len()];
         let mut filled = vec![0; grid.len()];
-        for (e, corners) in nodes.iter().enumerate() {
-            for (a, &p) in corners.iter().enumerate() {
-                incidence[p][filled[p]] = 4 * e + a;
+        for e in 0..n_elements {
+            let (b, k) = (e / LANES, e % LANES);
+            for (a, p) in lattice.element_nodes(e).into_iter().enumerate() {
+                node_sources[p][filled[p]] = (ELEMENT_DOFS * b + 2 * a) * LANES + k;
                 filled[p] += 1;
             }
         }
         let grad: ShapeGradients =
             std::array::from_fn(|g| lattice.shape_gradients(g).map(|dn| [dn.x, dn.y]));
-        let grad_lanes = std::array::from_fn(|a| std::array::from_fn(|j| lanes(|g| grad[g][a][j])));
+        let weight = lattice.weight();
+        let geometry = Geometry {
+            grad,
+            weighted_grad: grad.map(|point| point.map(|dn| dn.map(|x| weight * x))),
+            weight,
+            block_nodes: (0..n_blocks)
+                .map(|b| {
+                    let elements = lattice.block_elements(b).map(|e| lattice.element_nodes(e));
+                    std::array::from_fn(|a| elements.map(|nodes| nodes[a]))
+                })
+                .collect(),
+        };
         Ok(Self {
             pattern,
             slot_ptr,
             slot_sources,
-            nodes,
-            incidence,
-            grad,
-            grad_lanes,
-            weight: lattice.weight(),
+            geometry,
+            node_sources,
+            n_elements,
             values: vec![0.0; nnz],
             residual: vec![0.0; n],
             energy: 0.0,
-            forces: vec![ElementForces::default(); n_elements],
-            point_tangents: vec![[[0.0; LANES]; 16]; n_elements],
-            element_tangents: vec![Tangent::zeros(); n_elements],
-            products: vec![[0.0; ELEMENT_DOFS]; n_elements],
+            summaries: vec![BlockSummary::default(); n_blocks],
+            block_residuals: vec![[[0.0; LANES]; ELEMENT_DOFS]; n_blocks],
+            tangents: vec![BlockTangents::default(); n_blocks],
+            products: vec![[[0.0; LANES]; ELEMENT_DOFS]; n_blocks],
             stiffness: Vec::new(),
             matrix_current: false,
         })
@@ -210,11 +265,15 @@ impl Assembler {
         problem: &MechanicsProblem<E>,
         u: &[f64],
     ) -> Result<()> {
-        let grad = &self.grad_lanes;
-        self.forces
-            .par_chunks_mut(ELEMENT_CHUNK)
+        let geometry = &self.geometry;
+        self.summaries
+            .par_chunks_mut(BLOCK_CHUNK)
+            .zip(self.block_residuals.par_chunks_mut(BLOCK_CHUNK))
             .enumerate()
-            .for_each(|(chunk, out)| residual_chunk(problem, u, grad, chunk * ELEMENT_CHUNK, out));
+            .for_each(|(chunk, (summaries, residuals))| {
+                let first = chunk * BLOCK_CHUNK;
+                residual_chunk(problem, u, geometry, first, summaries, residuals);
+            });
         self.finish_residual(problem.lattice())
     }
 
@@ -229,15 +288,15 @@ impl Assembler {
         u: &[f64],
     ) -> Result<()> {
         self.matrix_current = false;
-        let grad = &self.grad_lanes;
-        self.forces
-            .par_chunks_mut(ELEMENT_CHUNK)
-            .zip(self.point_tangents.par_chunks_mut(ELEMENT_CHUNK))
-            .zip(self.element_tangents.par_chunks_mut(ELEMENT_CHUNK))
+        let geometry = &self.geometry;
+        self.summaries
+            .par_chunks_mut(BLOCK_CHUNK)
+            .zip(self.block_residuals.par_chunks_mut(BLOCK_CHUNK))
+            .zip(self.tangents.par_chunks_mut(BLOCK_CHUNK))
             .enumerate()
-            .for_each(|(chunk, ((out, tangents), sums))| {
-                let first = chunk * ELEMENT_CHUNK;
-                linearisation_chunk(problem, u, grad, first, out, tangents, sums);
+            .for_each(|(chunk, ((summaries, residuals), tangents))| {
+                let first = chunk * BLOCK_CHUNK;
+                linearisation_chunk(problem, u, geometry, first, summaries, residuals, tangents);
             });
         self.finish_residual(problem.lattice())
     }
@@ -258,28 +317,33 @@ impl Assembler {
 
     fn finish_residual(&mut self, lattice: &Lattice) -> Result<()> {
         self.check_inversion(lattice)?;
-        let forces = &self.forces;
-        sum_per_node(&self.incidence, &mut self.residual, |e, l| {
-            forces[e].residual[l]
-        });
-        self.energy = forces.iter().map(|f| f.energy).sum();
+        sum_per_node(&self.node_sources, &self.block_residuals, &mut self.residual);
+        self.energy = self
+            .element_lanes()
+            .map(|(b, k)| self.summaries[b].energy[k])
+            .sum();
         Ok(())
+    }
+
+    /// `(block, lane)` of every element, in element order.
+    fn element_lanes(&self) -> impl Iterator<Item = (usize, usize)> {
+        (0..self.n_elements).map(|e| (e / LANES, e % LANES))
     }
 
     fn check_inversion(&self, lattice: &Lattice) -> Result<()> {
         let bad = self
-            .forces
-            .iter()
-            .enumerate()
-            .find(|(_, c)| !(c.min_jacobian.0 > 0.0));
+            .element_lanes()
+            .find(|&(b, k)| !(self.summaries[b].min_jacobian[k] > 0.0));
         match bad {
             None => Ok(()),
-            Some((e, c)) => {
+            Some((b, k)) => {
+                let summary = &self.summaries[b];
+                let e = LANES * b + k;
                 let (i, j) = lattice
                     .grid()
-                    .ij(lattice.nearest_corner(e, c.min_jacobian.1));
+                    .ij(lattice.nearest_corner(e, summary.min_point[k]));
                 Err(Error::InvertedElement {
-                    jacobian: c.min_jacobian.0,
+                    jacobian: summary.min_jacobian[k],
                     i,
                     j,
                 })
@@ -294,17 +358,18 @@ impl Assembler {
             return;
         }
         if self.stiffness.is_empty() {
-            self.stiffness = vec![0.0; self.nodes.len() * ELEMENT_ENTRIES];
+            self.stiffness = vec![0.0; self.n_elements * ELEMENT_ENTRIES];
         }
-        let (grad, w) = (&self.grad, self.weight);
+        let (geometry, tangents) = (&self.geometry, &self.tangents);
         self.stiffness
             .par_chunks_exact_mut(ELEMENT_ENTRIES)
-            .zip(self.point_tangents.par_iter())
+            .enumerate()
             .with_min_len(64)
-            .for_each(|(k, tangents)| {
+            .for_each(|(e, k)| {
                 k.fill(0.0);
-                for (g, dn) in grad.iter().enumerate() {
-                    add_stiffness(k, &tangent_at(tangents, g), dn, w);
+                let points = &tangents[e / LANES].points;
+                for (a, dn) in points.iter().zip(&geometry.grad) {
+                    add_stiffness(k, &full_tangent(a, e % LANES), dn, geometry.weight);
                 }
             });
         let (ptr, sources, stiffness) = (&self.slot_ptr, &self.slot_sources, &self.stiffness);
@@ -338,10 +403,11 @@ impl Assembler {
     /// element order.
     pub fn mean_tangent(&self) -> Tangent {
         let sum = self
-            .element_tangents
-            .iter()
-            .fold(Tangent::zeros(), |s, a| s + a);
-        sum / (self.element_tangents.len() * GAUSS_POINTS) as f64
+            .element_lanes()
+            .fold(Tangent::zeros(), |s, (b, k)| {
+                s + full_tangent(&self.tangents[b].sum, k)
+            });
+        sum / (self.n_elements * GAUSS_POINTS) as f64
     }
 
     /// The tangent `d^2E/du^2` of the last linearisation (full symmetric storage),
@@ -358,45 +424,37 @@ impl Assembler {
     }
 
     /// `y = K x` with the tangent of the last linearisation, matrix-free:
-    /// `K x = sum_e sum_g w B_g^T A_g B_g x_e` with `B_g x_e = dF` (elements in parallel,
-    /// each node summed in a fixed order).
+    /// `K x = sum_e sum_g w B_g^T A_g B_g x_e` with `B_g x_e = dF` (element blocks in
+    /// parallel, each node summed in a fixed order).
     pub fn apply_tangent(&mut self, x: &[f64], y: &mut [f64]) {
-        let (grad, w) = (&self.grad_lanes, self.weight);
+        let geometry = &self.geometry;
         self.products
-            .par_chunks_mut(ELEMENT_CHUNK)
-            .zip(self.point_tangents.par_chunks(ELEMENT_CHUNK))
-            .zip(self.nodes.par_chunks(ELEMENT_CHUNK))
-            .for_each(|((out, tangents), nodes)| {
-                element_products(x, nodes, tangents, grad, w, out);
-            });
-        let products = &self.products;
-        sum_per_node(&self.incidence, y, |e, l| products[e][l]);
+            .par_chunks_mut(BLOCK_CHUNK)
+            .zip(self.tangents.par_chunks(BLOCK_CHUNK))
+            .zip(geometry.block_nodes.par_chunks(BLOCK_CHUNK))
+            .for_each(|((out, tangents), nodes)| block_products(x, nodes, tangents, geometry, out));
+        sum_per_node(&self.node_sources, &self.products, y);
     }
 }
 
-/// `out[2 p + c] = sum_{(e, a) touching p} value(e, 2 a + c)` in the fixed order of
-/// `incidence` (nodes in parallel).
-fn sum_per_node(
-    incidence: &[[usize; 4]],
-    out: &mut [f64],
-    value: impl Fn(usize, usize) -> f64 + Sync,
-) {
+/// `out[2 p + c] = sum of the block values at node_sources[p] + c LANES`: the
+/// contributions of the elements touching node `p`, summed in element order (nodes in
+/// parallel).
+fn sum_per_node(node_sources: &[[usize; 4]], blocks: &[DofLanes], out: &mut [f64]) {
+    let flat = blocks.as_flattened().as_flattened();
     out.par_chunks_exact_mut(2)
-        .zip(incidence.par_iter())
+        .zip(node_sources.par_iter())
         .with_min_len(256)
-        .for_each(|(pair, touching)| {
+        .for_each(|(pair, sources)| {
             for (c, x) in pair.iter_mut().enumerate() {
-                *x = touching
-                    .iter()
-                    .map(|&k| value(k / 4, 2 * (k % 4) + c))
-                    .sum();
+                *x = sources.iter().map(|&s| flat[s + c * LANES]).sum();
             }
         });
 }
 
-/// [`element_forces`] of the elements `first..first + out.len()`. Compiled for
-/// AVX-512, AVX2 and NEON with runtime dispatch, the energy's evaluation inlined (no
-/// fused multiply–adds: every version gives the same bits).
+/// [`block_forces`] of the blocks `first..first + out.len()`. Compiled for AVX-512,
+/// AVX2 and NEON with runtime dispatch, the energy's evaluation inlined (no fused
+/// multiply–adds: every version gives the same bits).
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
     "x86_64+avx2",
@@ -405,17 +463,18 @@ fn sum_per_node(
 fn residual_chunk<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
-    grad: &GradientLanes,
+    geometry: &Geometry,
     first: usize,
-    out: &mut [ElementForces],
+    summaries: &mut [BlockSummary],
+    residuals: &mut [DofLanes],
 ) {
-    for (e, o) in (first..).zip(out) {
-        *o = element_forces(problem, u, grad, e, None);
+    for ((b, s), r) in (first..).zip(summaries).zip(residuals) {
+        block_forces(problem, u, geometry, b, s, r, None);
     }
 }
 
-/// [`element_forces`] with the point tangents and their sum per element, for the
-/// elements `first..first + out.len()` (compiled as [`residual_chunk`]).
+/// [`block_forces`] with the point tangents, for the blocks `first..first + out.len()`
+/// (compiled as [`residual_chunk`]).
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
     "x86_64+avx2",
@@ -424,149 +483,191 @@ fn residual_chunk<E: StrainEnergy>(
 fn linearisation_chunk<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
-    grad: &GradientLanes,
+    geometry: &Geometry,
     first: usize,
-    out: &mut [ElementForces],
-    tangents: &mut [TangentLanes],
-    sums: &mut [Tangent],
+    summaries: &mut [BlockSummary],
+    residuals: &mut [DofLanes],
+    tangents: &mut [BlockTangents],
 ) {
-    for (((e, o), a), sum) in (first..).zip(out).zip(tangents).zip(sums) {
-        *o = element_forces(problem, u, grad, e, Some(a));
-        for (entry, point_values) in sum.iter_mut().zip(a) {
-            // the tangent is symmetric: its row-major entries are its column-major ones
-            *entry = point_values.iter().sum();
-        }
+    for (((b, s), r), t) in (first..).zip(summaries).zip(residuals).zip(tangents) {
+        block_forces(problem, u, geometry, b, s, r, Some(t));
     }
 }
 
-/// Energy, residual and smallest `J` of element `e` at displacement `u`; with
-/// `tangents`, also `A = dP/dF` at its quadrature points. The quadrature points are
-/// the lanes of one batch evaluation of the energy.
+/// Energy, residual and smallest `J` of the elements of block `b` (one per lane) at
+/// displacement `u` into `summary` and `residual`; with `tangents`, also `A = dP/dF` at
+/// their quadrature points. The energy is evaluated for all lanes at one Gauss point
+/// at a time.
 #[inline(always)]
-fn element_forces<E: StrainEnergy>(
+fn block_forces<E: StrainEnergy>(
     problem: &MechanicsProblem<E>,
     u: &[f64],
-    grad: &GradientLanes,
-    e: usize,
-    tangents: Option<&mut TangentLanes>,
-) -> ElementForces {
+    geometry: &Geometry,
+    b: usize,
+    summary: &mut BlockSummary,
+    residual: &mut DofLanes,
+    mut tangents: Option<&mut BlockTangents>,
+) {
+    let ue = gather(u, &geometry.block_nodes[b]);
+    let (points, energy) = (problem.point_block(b), problem.energy());
+    *summary = BlockSummary::default();
+    *residual = [[0.0; LANES]; ELEMENT_DOFS];
+    if let Some(t) = tangents.as_deref_mut() {
+        t.sum = [[0.0; LANES]; SYMMETRIC_ENTRIES];
+    }
+    for (g, at) in points.iter().enumerate() {
+        let mut f = displacement_gradient(&ue, &geometry.grad[g]);
+        for diagonal in [0, 3] {
+            f[diagonal] = lanes(|k| f[diagonal][k] + 1.0);
+        }
+        for (k, &j) in determinant(&f).iter().enumerate() {
+            if !(j > summary.min_jacobian[k]) {
+                summary.min_jacobian[k] = j;
+                summary.min_point[k] = g;
+            }
+        }
+        let (psi, stress) = match tangents.as_deref_mut() {
+            Some(t) => {
+                let r = energy.evaluate_batch(&f, at);
+                store_upper_triangle(&r.tangent, &mut t.points[g], &mut t.sum);
+                (r.energy, r.stress)
+            }
+            None => {
+                let r = energy.energy_and_stress_batch(&f, at);
+                (r.energy, r.stress)
+            }
+        };
+        let w = geometry.weight;
+        summary.energy = lanes(|k| summary.energy[k] + w * psi[k]);
+        add_nodal_forces(residual, &stress, &geometry.weighted_grad[g]);
+    }
+    add_body_force(problem, b, &ue, geometry.weight, summary, residual);
+}
+
+/// The body-force terms `- w N_a b_c` of the residual and `- w N_a b_c u_ac` of the
+/// energy of block `b` (nothing without a body force).
+fn add_body_force<E: StrainEnergy>(
+    problem: &MechanicsProblem<E>,
+    b: usize,
+    ue: &DofLanes,
+    w: f64,
+    summary: &mut BlockSummary,
+    residual: &mut DofLanes,
+) {
     let lattice = problem.lattice();
-    let w = lattice.weight();
-    let ue = lattice.gather(u, &lattice.element_nodes(e));
-    let mut f = displacement_gradients(&ue, grad);
-    for diagonal in [0, 3] {
-        f[diagonal] = f[diagonal].map(|x| x + 1.0);
-    }
-    let mut out = ElementForces::default();
-    for (g, &j) in determinant(&f).iter().enumerate() {
-        if !(j > out.min_jacobian.0) {
-            out.min_jacobian = (j, g);
-        }
-    }
-    let (at, energy) = (problem.point_batch(e), problem.energy());
-    let (psi, stress) = match tangents {
-        Some(a) => {
-            let r = energy.evaluate_batch(&f, at);
-            *a = r.tangent;
-            (r.energy, r.stress)
-        }
-        None => {
-            let r = energy.energy_and_stress_batch(&f, at);
-            (r.energy, r.stress)
-        }
-    };
-    out.energy = psi.iter().map(|&p| w * p).sum();
-    out.residual = nodal_forces(&stress, grad, w);
-    if let Some(b) = problem.body_force(e) {
-        for (g, bg) in b.iter().enumerate() {
+    for (k, e) in lattice.block_elements(b).into_iter().enumerate() {
+        let Some(force) = problem.body_force(e) else {
+            return;
+        };
+        for (g, bg) in force.iter().enumerate() {
             let n = lattice.shape(g);
             for a in 0..4 {
                 for c in 0..2 {
-                    out.residual[2 * a + c] -= w * n[a] * bg[c];
-                    out.energy -= w * n[a] * bg[c] * ue[2 * a + c];
+                    residual[2 * a + c][k] -= w * n[a] * bg[c];
+                    summary.energy[k] -= w * n[a] * bg[c] * ue[2 * a + c][k];
                 }
             }
         }
     }
-    out
 }
 
-/// `grad x = sum_b x_b ⊗ grad N_b` at the quadrature points (lanes) of an element with
-/// corner values `xe` (flattened `2 b + d`).
+/// The corner values `x[2 p + c]` of the elements of a block, `[2 a + c][lane]`.
 #[inline(always)]
-fn displacement_gradients(xe: &[f64; ELEMENT_DOFS], grad: &GradientLanes) -> MatLanes {
-    let mut df = [[0.0; LANES]; 4];
-    for (xb, gb) in xe.chunks_exact(2).zip(grad) {
-        for (d, &x) in xb.iter().enumerate() {
-            for (l, gl) in gb.iter().enumerate() {
-                let entry = &mut df[2 * d + l];
-                for (e, &dn) in entry.iter_mut().zip(gl) {
-                    *e += x * dn;
-                }
-            }
-        }
-    }
-    df
+fn gather(x: &[f64], nodes: &[Lanes<usize>; 4]) -> DofLanes {
+    array(|dof| lanes(|k| x[2 * nodes[dof / 2][k] + dof % 2]))
 }
 
-/// `r_{a c} = w sum_g P_g[c j] dN_a/dX_j(X_g)`: the nodal forces of a stress given at
-/// the quadrature points (lanes) of an element.
+/// `grad x = sum_b x_b ⊗ grad N_b` at one quadrature point of the elements (lanes) of
+/// a block, from their corner values `xe` (see [`gather`]) and the shape gradients
+/// `dn[b][l]` there.
 #[inline(always)]
-fn nodal_forces(stress: &MatLanes, grad: &GradientLanes, w: f64) -> [f64; ELEMENT_DOFS] {
-    array(|dof| {
-        let (a, c) = (dof / 2, dof % 2);
-        let at_points =
-            lanes(|g| stress[2 * c][g] * grad[a][0][g] + stress[2 * c + 1][g] * grad[a][1][g]);
-        w * at_points.iter().sum::<f64>()
+fn displacement_gradient(xe: &DofLanes, dn: &[[f64; 2]; 4]) -> MatLanes {
+    array(|entry| {
+        let (d, l) = (entry / 2, entry % 2);
+        lanes(|k| {
+            xe[d][k] * dn[0][l]
+                + xe[2 + d][k] * dn[1][l]
+                + xe[4 + d][k] * dn[2][l]
+                + xe[6 + d][k] * dn[3][l]
+        })
     })
 }
 
-/// [`element_product`] over a chunk of elements. Compiled for AVX-512, AVX2 and NEON
-/// with runtime dispatch (wider registers for the 4x4 products; no fused multiply–adds,
-/// so every version gives the same bits).
+/// `r_{a c} += sum_j P[c j] w dN_a/dX_j`: the nodal forces of a stress given at one
+/// quadrature point of the elements (lanes) of a block, `wdn[a][j] = w dN_a/dX_j`.
+#[inline(always)]
+fn add_nodal_forces(r: &mut DofLanes, p: &MatLanes, wdn: &[[f64; 2]; 4]) {
+    for (dof, rd) in r.iter_mut().enumerate() {
+        let (a, c) = (dof / 2, dof % 2);
+        *rd = lanes(|k| rd[k] + (p[2 * c][k] * wdn[a][0] + p[2 * c + 1][k] * wdn[a][1]));
+    }
+}
+
+/// Stores the upper triangle (see [`UPPER`]) of a batch of tangents in `upper` and adds
+/// it to `sum`.
+#[inline(always)]
+fn store_upper_triangle(a: &TangentLanes, upper: &mut SymmetricLanes, sum: &mut SymmetricLanes) {
+    for ((&(r, c), u), s) in UPPER.iter().zip(upper).zip(sum) {
+        *u = a[4 * r + c];
+        *s = lanes(|k| s[k] + u[k]);
+    }
+}
+
+/// The full tangent of lane `k` from its upper triangle.
+fn full_tangent(upper: &SymmetricLanes, k: usize) -> Tangent {
+    Tangent::from_fn(|r, c| upper[upper_index(r, c)][k])
+}
+
+/// `dP = A dF` per lane, `A` symmetric given by its upper triangle.
+#[inline(always)]
+fn symmetric_product(a: &SymmetricLanes, df: &MatLanes) -> MatLanes {
+    array(|r| {
+        lanes(|k| {
+            a[upper_index(r, 0)][k] * df[0][k]
+                + a[upper_index(r, 1)][k] * df[1][k]
+                + a[upper_index(r, 2)][k] * df[2][k]
+                + a[upper_index(r, 3)][k] * df[3][k]
+        })
+    })
+}
+
+/// [`block_product`] over a chunk of blocks. Compiled for AVX-512, AVX2 and NEON with
+/// runtime dispatch (no fused multiply–adds, so every version gives the same bits).
 #[multiversion::multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
     "x86_64+avx2",
     "aarch64+neon"
 ))]
-fn element_products(
+fn block_products(
     x: &[f64],
-    nodes: &[[usize; 4]],
-    tangents: &[TangentLanes],
-    grad: &GradientLanes,
-    w: f64,
-    out: &mut [[f64; ELEMENT_DOFS]],
+    nodes: &[[Lanes<usize>; 4]],
+    tangents: &[BlockTangents],
+    geometry: &Geometry,
+    out: &mut [DofLanes],
 ) {
-    for ((o, a), n) in out.iter_mut().zip(tangents).zip(nodes) {
-        *o = element_product(x, n, a, grad, w);
+    for ((o, t), n) in out.iter_mut().zip(tangents).zip(nodes) {
+        block_product(x, n, t, geometry, o);
     }
 }
 
 /// `(K_e x_e)_{a c} = sum_g w dN_a/dX_j A_g[(2c + j), (2d + l)] dF_{d l}` with
-/// `dF = sum_b x_{b d} dN_b/dX_l`: the element's part of the matrix-free product, the
-/// nodal forces of the stress increment `dP = A dF` (quadrature points as lanes).
+/// `dF = sum_b x_{b d} dN_b/dX_l`: the elements' part of the matrix-free product, the
+/// nodal forces of the stress increments `dP = A dF`, for the elements (lanes) of a
+/// block, into `out`.
 #[inline(always)]
-fn element_product(
+fn block_product(
     x: &[f64],
-    nodes: &[usize; 4],
-    a: &TangentLanes,
-    grad: &GradientLanes,
-    w: f64,
-) -> [f64; ELEMENT_DOFS] {
-    let mut xe = [0.0; ELEMENT_DOFS];
-    for (pair, &p) in xe.chunks_exact_mut(2).zip(nodes) {
-        pair.copy_from_slice(&x[2 * p..2 * p + 2]);
+    nodes: &[Lanes<usize>; 4],
+    tangents: &BlockTangents,
+    geometry: &Geometry,
+    out: &mut DofLanes,
+) {
+    let xe = gather(x, nodes);
+    *out = [[0.0; LANES]; ELEMENT_DOFS];
+    for (g, a) in tangents.points.iter().enumerate() {
+        let df = displacement_gradient(&xe, &geometry.grad[g]);
+        add_nodal_forces(out, &symmetric_product(a, &df), &geometry.weighted_grad[g]);
     }
-    let df = displacement_gradients(&xe, grad);
-    let dp: MatLanes = array(|r| {
-        lanes(|g| {
-            a[4 * r][g] * df[0][g]
-                + a[4 * r + 1][g] * df[1][g]
-                + a[4 * r + 2][g] * df[2][g]
-                + a[4 * r + 3][g] * df[3][g]
-        })
-    });
-    nodal_forces(&dp, grad, w)
 }
 
 /// `K_{(a c), (b d)} += w sum_{j l} dN_a/dX_j A[(2c + j), (2d + l)] dN_b/dX_l` into the
@@ -588,6 +689,19 @@ fn add_stiffness(k: &mut [f64], a: &Tangent, dn: &[[f64; 2]; 4], w: f64) {
                     row[2 * ib + d] += t[d][0] * dnb[0] + t[d][1] * dnb[1];
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn upper_index_enumerates_the_upper_triangle() {
+        for (i, &(r, c)) in UPPER.iter().enumerate() {
+            assert_eq!(upper_index(r, c), i);
+            assert_eq!(upper_index(c, r), i);
         }
     }
 }

@@ -7,7 +7,7 @@
 //! many elements as nodes and element `e` has the flat index of its first corner.
 //! Displacement unknowns are interleaved: dof `2 p + c` is component `c` of node `p`.
 
-use crate::constitutive::{Mat2, Vec2};
+use crate::constitutive::{Mat2, Vec2, LANES};
 use crate::grid::Grid;
 
 /// Corners of the reference square `[0, 1]^2`, in element order.
@@ -98,6 +98,27 @@ impl Lattice {
     #[inline]
     pub fn n_elements(&self) -> usize {
         self.grid.len()
+    }
+
+    /// Number of element blocks: the element loops evaluate [`LANES`] consecutive
+    /// elements at once, one per lane of a batch (see [`Lattice::block_elements`]).
+    #[inline]
+    pub fn n_blocks(&self) -> usize {
+        self.n_elements().div_ceil(LANES)
+    }
+
+    /// The elements of block `b`, one per lane: `LANES b + k`, the last block padded
+    /// with copies of the last element.
+    #[inline]
+    pub fn block_elements(&self, b: usize) -> [usize; LANES] {
+        std::array::from_fn(|k| (LANES * b + k).min(self.n_elements() - 1))
+    }
+
+    /// How many lanes of block `b` hold distinct elements (`LANES` but in a padded
+    /// last block).
+    #[inline]
+    pub fn block_len(&self, b: usize) -> usize {
+        (self.n_elements() - LANES * b).min(LANES)
     }
 
     /// Quadrature weight of every Gauss point, `h^2 / 4` (reference area).

@@ -86,6 +86,10 @@ pub struct NewtonReport {
     pub halvings: usize,
     /// CG iterations over all linear solves.
     pub linear_iterations: usize,
+    /// Assemblies with the point tangents (linearisations), line-search trials included.
+    pub linearisations: usize,
+    /// Assemblies of the energy and residual only.
+    pub residual_evaluations: usize,
     /// Cholesky factorisations computed.
     pub factorisations: usize,
     /// Time spent assembling residuals and tangents.
@@ -326,8 +330,14 @@ impl NewtonSolver {
     ) -> Result<()> {
         let t = Instant::now();
         let result = match evaluation {
-            Evaluation::Residual => self.assembler.assemble_residual(problem, u),
-            Evaluation::Linearisation => self.assembler.assemble_linearisation(problem, u),
+            Evaluation::Residual => {
+                self.report.residual_evaluations += 1;
+                self.assembler.assemble_residual(problem, u)
+            }
+            Evaluation::Linearisation => {
+                self.report.linearisations += 1;
+                self.assembler.assemble_linearisation(problem, u)
+            }
         };
         self.report.assembly_time += t.elapsed();
         result

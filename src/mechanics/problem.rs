@@ -1,6 +1,6 @@
 //! The quasi-static problem: lattice, strain energy, fibres, activation, body force.
 
-use crate::constitutive::{MaterialPoint, PointBatch, StrainEnergy, Vec2};
+use crate::constitutive::{MaterialPoint, PointBatch, StrainEnergy, Vec2, LANES};
 use crate::error::{Error, Result};
 use crate::fibres::FibreField;
 use crate::grid::{check_finite, Grid};
@@ -33,8 +33,9 @@ pub struct MechanicsProblem<E> {
     fibres: FibreField,
     gamma: Vec<f64>,
     points: Vec<[MaterialPoint; GAUSS_POINTS]>,
-    /// `points` as batches (structure of arrays), what the element loops read.
-    batches: Vec<PointBatch>,
+    /// `points` as batches (structure of arrays) per element block and Gauss point,
+    /// one element per lane: what the element loops read.
+    batches: Vec<[PointBatch; GAUSS_POINTS]>,
     body_force: Option<Vec<[Vec2; GAUSS_POINTS]>>,
 }
 
@@ -48,7 +49,7 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
         let lattice = Lattice::new(grid);
         let mut problem = Self {
             points: Vec::with_capacity(lattice.n_elements()),
-            batches: Vec::with_capacity(lattice.n_elements()),
+            batches: Vec::with_capacity(lattice.n_blocks()),
             gamma: grid.zeros(),
             lattice,
             energy,
@@ -120,21 +121,30 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
         self.body_force = None;
     }
 
+    /// Recomputes the material points and their batches from `gamma`, in place.
     fn refresh_points(&mut self) {
         let lattice = &self.lattice;
         let (gamma, fibres) = (&self.gamma, &self.fibres);
-        self.points.clear();
-        self.points.extend((0..lattice.n_elements()).map(|e| {
-            std::array::from_fn(|g| {
+        self.points.resize(
+            lattice.n_elements(),
+            [MaterialPoint::passive(Vec2::x()); GAUSS_POINTS],
+        );
+        for (e, points) in self.points.iter_mut().enumerate() {
+            for (g, point) in points.iter_mut().enumerate() {
                 let n = fibre_at(fibres, lattice, e, g);
-                MaterialPoint {
-                    fo: active_deformation(lattice.interpolate(gamma, e, g), &n),
-                    fibre: n,
-                }
-            })
-        }));
-        self.batches.clear();
-        self.batches.extend(self.points.iter().map(PointBatch::of));
+                point.fo = active_deformation(lattice.interpolate(gamma, e, g), &n);
+                point.fibre = n;
+            }
+        }
+        let points = &self.points;
+        let rest = PointBatch::of(&[MaterialPoint::passive(Vec2::x()); LANES]);
+        self.batches.resize(lattice.n_blocks(), [rest; GAUSS_POINTS]);
+        for (b, block) in self.batches.iter_mut().enumerate() {
+            let elements = lattice.block_elements(b);
+            for (g, batch) in block.iter_mut().enumerate() {
+                *batch = PointBatch::from_points(|k| points[elements[k]][g]);
+            }
+        }
     }
 
     /// The Q1 lattice.
@@ -173,10 +183,12 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
         &self.points[e]
     }
 
-    /// The material points of element `e` as a batch (see [`crate::constitutive::batch`]).
+    /// The material points of element block `b` (see [`Lattice::block_elements`]) as
+    /// one batch per Gauss point, one element per lane (see
+    /// [`crate::constitutive::batch`]).
     #[inline]
-    pub fn point_batch(&self, e: usize) -> &PointBatch {
-        &self.batches[e]
+    pub fn point_block(&self, b: usize) -> &[PointBatch; GAUSS_POINTS] {
+        &self.batches[b]
     }
 
     /// Body force at the Gauss points of element `e`, if any.
