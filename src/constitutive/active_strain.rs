@@ -163,7 +163,7 @@ impl ActivePart {
 /// [`cofactor`] per lane.
 #[inline(always)]
 fn cofactor_lanes(f: &MatLanes) -> MatLanes {
-    [f[3], f[2].map(|x| -x), f[1].map(|x| -x), f[0]]
+    [f[3], lanes(|k| -f[2][k]), lanes(|k| -f[1][k]), f[0]]
 }
 
 /// [`add_volumetric_tangent`] per lane.

@@ -73,15 +73,18 @@ impl ActiveBatch {
     /// The active parts of `Fo` with reference fibres `n` (the per-point formulas of
     /// `ActiveStrain::evaluate` ([`super::active_strain`]: `G = adj(Fo) / Jo`)). A singular `Fo` gives
     /// non-finite values, which the solver reports as a non-finite residual.
+    #[inline(always)]
     pub fn of(fo: &MatLanes, n: &VecLanes) -> Self {
         let jo = determinant(fo);
-        let adjugate = [fo[3], fo[1].map(|x| -x), fo[2].map(|x| -x), fo[0]];
+        let adjugate = [fo[3], lanes(|k| -fo[1][k]), lanes(|k| -fo[2][k]), fo[0]];
         let m: VecLanes = array(|i| lanes(|k| fo[2 * i][k] * n[0][k] + fo[2 * i + 1][k] * n[1][k]));
-        let norm = lanes(|k| (m[0][k] * m[0][k] + m[1][k] * m[1][k]).sqrt());
+        // two divisions per point instead of six (the same values to round-off)
+        let inverse_jo = lanes(|k| 1.0 / jo[k]);
+        let inverse_norm = lanes(|k| 1.0 / (m[0][k] * m[0][k] + m[1][k] * m[1][k]).sqrt());
         Self {
-            fo_inverse: adjugate.map(|e| lanes(|k| e[k] / jo[k])),
+            fo_inverse: array(|e| lanes(|k| adjugate[e][k] * inverse_jo[k])),
             jo,
-            fibre: m.map(|c| lanes(|k| c[k] / norm[k])),
+            fibre: array(|c| lanes(|k| m[c][k] * inverse_norm[k])),
         }
     }
 }
@@ -258,7 +261,7 @@ pub fn mat_mul_transposed(a: &MatLanes, b: &MatLanes) -> MatLanes {
 /// `s M` per lane.
 #[inline(always)]
 pub fn scale(s: &Lanes, m: &MatLanes) -> MatLanes {
-    m.map(|row| lanes(|k| s[k] * row[k]))
+    array(|e| lanes(|k| s[k] * m[e][k]))
 }
 
 /// `Jo M^T C M` per lane (see [`super::active_strain`]): block `(r, k)` of the pulled

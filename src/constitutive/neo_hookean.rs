@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::batch::{
-    lanes, mat_mul_transposed, ActiveBatch, EnergyStressBatch, Lanes, MatLanes, ResponseBatch,
+    array, lanes, mat_mul_transposed, ActiveBatch, EnergyStressBatch, Lanes, MatLanes, ResponseBatch,
     VecLanes, LANES,
 };
 use super::{Mat2, PassiveEnergy, Response, Tangent, Vec2, VolumetricEnergy};
@@ -74,7 +74,7 @@ impl PassiveEnergy for NeoHookean {
         });
         EnergyStressBatch {
             energy: lanes(|k| 0.5 * self.mu * (i1[k] - 2.0)),
-            stress: fe.map(|e| lanes(|k| self.mu * e[k])),
+            stress: array(|e| lanes(|k| self.mu * fe[e][k])),
         }
     }
 

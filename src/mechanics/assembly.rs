@@ -399,15 +399,17 @@ impl Assembler {
     }
 
     /// The mean of the tangent `A = dP/dF` over all quadrature points of the last
-    /// linearisation (the reference operator of the FFT preconditioner), summed in
-    /// element order.
+    /// linearisation (the reference operator of the FFT preconditioner), summed per
+    /// lane in element order, then over the lanes.
     pub fn mean_tangent(&self) -> Tangent {
-        let sum = self
-            .element_lanes()
-            .fold(Tangent::zeros(), |s, (b, k)| {
-                s + full_tangent(&self.tangents[b].sum, k)
-            });
-        sum / (self.n_elements * GAUSS_POINTS) as f64
+        let mut sum = [[0.0; LANES]; SYMMETRIC_ENTRIES];
+        for (b, k) in self.element_lanes() {
+            for (s, a) in sum.iter_mut().zip(&self.tangents[b].sum) {
+                s[k] += a[k];
+            }
+        }
+        let total = Tangent::from_fn(|r, c| sum[upper_index(r, c)].iter().sum::<f64>());
+        total / (self.n_elements * GAUSS_POINTS) as f64
     }
 
     /// The tangent `d^2E/du^2` of the last linearisation (full symmetric storage),
@@ -634,7 +636,6 @@ fn symmetric_product(a: &SymmetricLanes, df: &MatLanes) -> MatLanes {
 /// [`block_product`] over a chunk of blocks. Compiled for AVX-512, AVX2 and NEON with
 /// runtime dispatch (no fused multiply–adds, so every version gives the same bits).
 #[multiversion::multiversion(targets(
-    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
     "x86_64+avx2",
     "aarch64+neon"
 ))]

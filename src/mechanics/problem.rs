@@ -21,6 +21,26 @@ fn fibre_at(fibres: &FibreField, lattice: &Lattice, e: usize, g: usize) -> Vec2 
     }
 }
 
+/// Fills the point batches of every element block from the material points
+/// (vectorised: compiled for AVX-512, AVX2 and NEON with runtime dispatch).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2",
+    "x86_64+avx2",
+    "aarch64+neon"
+))]
+fn refresh_batches(
+    lattice: &Lattice,
+    points: &[[MaterialPoint; GAUSS_POINTS]],
+    batches: &mut [[PointBatch; GAUSS_POINTS]],
+) {
+    for (b, block) in batches.iter_mut().enumerate() {
+        let elements = lattice.block_elements(b);
+        for (g, batch) in block.iter_mut().enumerate() {
+            *batch = PointBatch::from_points(|k| points[elements[k]][g]);
+        }
+    }
+}
+
 /// A periodic quasi-static active-strain problem `Div P = b`, `P = dPsi/dF`, on the
 /// mechanics grid (paper eq. (26)), with the activation `gamma` given per mechanics node.
 ///
@@ -136,15 +156,9 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
                 point.fibre = n;
             }
         }
-        let points = &self.points;
         let rest = PointBatch::of(&[MaterialPoint::passive(Vec2::x()); LANES]);
         self.batches.resize(lattice.n_blocks(), [rest; GAUSS_POINTS]);
-        for (b, block) in self.batches.iter_mut().enumerate() {
-            let elements = lattice.block_elements(b);
-            for (g, batch) in block.iter_mut().enumerate() {
-                *batch = PointBatch::from_points(|k| points[elements[k]][g]);
-            }
-        }
+        refresh_batches(lattice, &self.points, &mut self.batches);
     }
 
     /// The Q1 lattice.

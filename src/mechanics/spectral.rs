@@ -40,9 +40,13 @@ struct Block {
 pub struct SpectralPreconditioner {
     nx: usize,
     ny: usize,
-    /// `(H_xx, H_xy, H_yy)` per wavenumber, index `ky * nx + kx`.
+    /// `(H_xx, H_xy, H_yy)` per wavenumber, index `kx * ny + ky` (the layout of the
+    /// column-transformed spectrum).
     geometry: Vec<(f64, C64, f64)>,
+    /// The inverse symbol per wavenumber (same index).
     inverse: Vec<Block>,
+    /// The index of `-θ` for every wavenumber `θ` (same index).
+    mirror: Vec<usize>,
     row_fwd: Arc<dyn Fft<f64>>,
     row_inv: Arc<dyn Fft<f64>>,
     col_fwd: Arc<dyn Fft<f64>>,
@@ -74,8 +78,8 @@ impl SpectralPreconditioner {
             .max()
             .unwrap_or(0);
         let w = lattice.weight();
-        let geometry = (0..ny)
-            .flat_map(|ky| (0..nx).map(move |kx| (kx, ky)))
+        let geometry = (0..nx)
+            .flat_map(|kx| (0..ny).map(move |ky| (kx, ky)))
             .map(|(kx, ky)| {
                 let theta = [
                     std::f64::consts::TAU * kx as f64 / nx as f64,
@@ -99,10 +103,15 @@ impl SpectralPreconditioner {
             })
             .collect();
         let n = nx * ny;
+        let negative = |k: usize, n: usize| (n - k) % n;
+        let mirror = (0..nx)
+            .flat_map(|kx| (0..ny).map(move |ky| negative(kx, nx) * ny + negative(ky, ny)))
+            .collect();
         Self {
             nx,
             ny,
             geometry,
+            mirror,
             inverse: vec![Block::default(); n],
             row_fwd,
             row_inv,
@@ -167,18 +176,15 @@ impl SpectralPreconditioner {
         self.col_fwd
             .process_with_scratch(&mut self.transposed, &mut self.scratch);
         // transposed[kx * ny + ky] = Z(kx, ky); write W into `spectrum` (same layout)
-        for kx in 0..nx {
-            for ky in 0..ny {
-                let k = kx * ny + ky;
-                let minus = ((nx - kx) % nx) * ny + (ny - ky) % ny;
-                let (zk, zm) = (self.transposed[k], self.transposed[minus].conj());
-                let ux = 0.5 * (zk + zm);
-                let uy = C64::new(0.0, -0.5) * (zk - zm);
-                let blk = self.inverse[ky * nx + kx];
-                let wx = blk.a * ux + blk.b * uy;
-                let wy = blk.b.conj() * ux + blk.d * uy;
-                self.spectrum[k] = wx + C64::new(0.0, 1.0) * wy;
-            }
+        let forward = &self.transposed;
+        let points = self.spectrum.iter_mut().zip(&self.inverse);
+        for ((w, blk), (&zk, &minus)) in points.zip(forward.iter().zip(&self.mirror)) {
+            let zm = forward[minus].conj();
+            let ux = 0.5 * (zk + zm);
+            let uy = C64::new(0.0, -0.5) * (zk - zm);
+            let wx = blk.a * ux + blk.b * uy;
+            let wy = blk.b.conj() * ux + blk.d * uy;
+            *w = wx + C64::new(0.0, 1.0) * wy;
         }
         self.col_inv
             .process_with_scratch(&mut self.spectrum, &mut self.scratch);
