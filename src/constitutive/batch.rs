@@ -78,13 +78,11 @@ impl ActiveBatch {
         let jo = determinant(fo);
         let adjugate = [fo[3], lanes(|k| -fo[1][k]), lanes(|k| -fo[2][k]), fo[0]];
         let m: VecLanes = array(|i| lanes(|k| fo[2 * i][k] * n[0][k] + fo[2 * i + 1][k] * n[1][k]));
-        // two divisions per point instead of six (the same values to round-off)
-        let inverse_jo = lanes(|k| 1.0 / jo[k]);
-        let inverse_norm = lanes(|k| 1.0 / (m[0][k] * m[0][k] + m[1][k] * m[1][k]).sqrt());
+        let norm = lanes(|k| (m[0][k] * m[0][k] + m[1][k] * m[1][k]).sqrt());
         Self {
-            fo_inverse: array(|e| lanes(|k| adjugate[e][k] * inverse_jo[k])),
+            fo_inverse: array(|e| lanes(|k| adjugate[e][k] / jo[k])),
             jo,
-            fibre: array(|c| lanes(|k| m[c][k] * inverse_norm[k])),
+            fibre: array(|c| lanes(|k| m[c][k] / norm[k])),
         }
     }
 }

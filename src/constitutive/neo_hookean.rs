@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::batch::{
-    array, lanes, mat_mul_transposed, ActiveBatch, EnergyStressBatch, Lanes, MatLanes, ResponseBatch,
-    VecLanes, LANES,
+    array, lanes, mat_mul_transposed, ActiveBatch, EnergyStressBatch, Lanes, MatLanes,
+    ResponseBatch, VecLanes, LANES,
 };
 use super::{Mat2, PassiveEnergy, Response, Tangent, Vec2, VolumetricEnergy};
 use crate::error::{ensure_positive, Result};

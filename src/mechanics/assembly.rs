@@ -69,16 +69,151 @@ type DofLanes = [Lanes; ELEMENT_DOFS];
 /// element of the uniform lattice).
 type ShapeGradients = [[[f64; 2]; 4]; GAUSS_POINTS];
 
-/// What is fixed about the element loops: shape gradients, weight, and the corner
-/// nodes of every block.
+/// What is fixed about the element loops: shape gradients (of the matrix assembly),
+/// weight, the corner nodes of every block and the element in corner-sum form.
 #[derive(Clone, Debug)]
 struct Geometry {
     grad: ShapeGradients,
-    /// `w grad`, the test-function side of the nodal forces.
-    weighted_grad: ShapeGradients,
     weight: f64,
     /// Corner `a` of the element in lane `k` of block `b`: `block_nodes[b][a][k]`.
     block_nodes: Vec<[Lanes<usize>; 4]>,
+    q1: Q1Square,
+}
+
+/// The bilinear element on a square of side `h` with 2x2 Gauss points at
+/// `1/2 + t δ`, `t = ±1`, `δ = 1/(2√3)` (reference coordinates), written with the corner
+/// sums of the element: per displacement component,
+///
+/// ```text
+/// dx/dX(g) = m_X + t_η(g) k,   m_X = (x1 + x2 - x0 - x3) / (2h),
+/// dx/dY(g) = m_Y + t_ξ(g) k,   m_Y = (x2 + x3 - x0 - x1) / (2h),
+/// k = δ (x0 + x2 - x1 - x3) / h   (the hourglass mode),
+/// ```
+///
+/// which is `sum_a x_a grad N_a(X_g)` in 40 instead of 112 operations per block; the
+/// nodal forces `sum_g w P_g grad N_a(X_g)` are its transpose. Corners and points in
+/// the order of [`super::lattice::CORNERS`] and [`super::lattice::gauss_points`].
+#[derive(Clone, Copy, Debug)]
+struct Q1Square {
+    /// `1 / (2h)`.
+    half_over_h: f64,
+    /// `δ / h`.
+    delta_over_h: f64,
+    /// `δ`.
+    delta: f64,
+    /// `w / h`.
+    weight_over_h: f64,
+}
+
+/// `t_ξ` of the Gauss points (abscissa `1/2 + t_ξ δ`).
+const T_XI: [f64; GAUSS_POINTS] = [-1.0, 1.0, 1.0, -1.0];
+/// `t_η` of the Gauss points.
+const T_ETA: [f64; GAUSS_POINTS] = [-1.0, -1.0, 1.0, 1.0];
+
+/// The sums over the Gauss points of a stress-like field `P` that the nodal forces of
+/// a [`Q1Square`] need: `plain[2c + j] = sum_g P[c j]`, `signed[2c + j] = sum_g t_j P[c j]`
+/// with `t_X = t_η`, `t_Y = t_ξ`.
+#[derive(Clone, Copy, Debug)]
+struct PointSums {
+    plain: MatLanes,
+    signed: MatLanes,
+}
+
+impl PointSums {
+    const ZERO: Self = Self {
+        plain: [[0.0; LANES]; 4],
+        signed: [[0.0; LANES]; 4],
+    };
+
+    /// Adds `P` at Gauss point `g`.
+    #[inline(always)]
+    fn add(&mut self, p: &MatLanes, g: usize) {
+        for (entry, pe) in p.iter().enumerate() {
+            let t = if entry % 2 == 0 { T_ETA[g] } else { T_XI[g] };
+            self.plain[entry] = lanes(|k| self.plain[entry][k] + pe[k]);
+            self.signed[entry] = if t > 0.0 {
+                lanes(|k| self.signed[entry][k] + pe[k])
+            } else {
+                lanes(|k| self.signed[entry][k] - pe[k])
+            };
+        }
+    }
+}
+
+impl Q1Square {
+    fn of(lattice: &Lattice) -> Self {
+        let h = lattice.grid().h();
+        let delta = 0.5 / 3f64.sqrt();
+        Self {
+            half_over_h: 0.5 / h,
+            delta_over_h: delta / h,
+            delta,
+            weight_over_h: lattice.weight() / h,
+        }
+    }
+
+    /// The corner-sum form (`[m_X, m_Y, k]` per component) of the corner values `xe`.
+    #[inline(always)]
+    fn modes(&self, xe: &DofLanes) -> [[Lanes; 3]; 2] {
+        array2(|d| {
+            let x = |a: usize| &xe[2 * a + d];
+            [
+                lanes(|k| self.half_over_h * ((x(1)[k] + x(2)[k]) - (x(0)[k] + x(3)[k]))),
+                lanes(|k| self.half_over_h * ((x(2)[k] + x(3)[k]) - (x(0)[k] + x(1)[k]))),
+                lanes(|k| self.delta_over_h * ((x(0)[k] + x(2)[k]) - (x(1)[k] + x(3)[k]))),
+            ]
+        })
+    }
+
+    /// `grad x` at Gauss point `g` from [`Q1Square::modes`].
+    #[inline(always)]
+    fn gradient(modes: &[[Lanes; 3]; 2], g: usize) -> MatLanes {
+        array(|entry| {
+            let (d, j) = (entry / 2, entry % 2);
+            let [mx, my, hourglass] = &modes[d];
+            let (m, t) = if j == 0 {
+                (mx, T_ETA[g])
+            } else {
+                (my, T_XI[g])
+            };
+            if t > 0.0 {
+                lanes(|k| m[k] + hourglass[k])
+            } else {
+                lanes(|k| m[k] - hourglass[k])
+            }
+        })
+    }
+
+    /// `r_{a c} += sum_g w P_g[c j] dN_a/dX_j(X_g)` from the [`PointSums`] of `P`.
+    #[inline(always)]
+    fn add_nodal_forces(&self, sums: &PointSums, r: &mut DofLanes) {
+        for c in 0..2 {
+            let (px, qx) = (&sums.plain[2 * c], &sums.signed[2 * c]);
+            let (py, qy) = (&sums.plain[2 * c + 1], &sums.signed[2 * c + 1]);
+            // sum_g P_cX (1 - η_g), sum_g P_cX η_g, sum_g P_cY (1 - ξ_g), sum_g P_cY ξ_g
+            let bottom = lanes(|k| 0.5 * px[k] - self.delta * qx[k]);
+            let top = lanes(|k| 0.5 * px[k] + self.delta * qx[k]);
+            let left = lanes(|k| 0.5 * py[k] - self.delta * qy[k]);
+            let right = lanes(|k| 0.5 * py[k] + self.delta * qy[k]);
+            let s = self.weight_over_h;
+            let forces = [
+                lanes(|k| -(bottom[k] + left[k])),
+                lanes(|k| bottom[k] - right[k]),
+                lanes(|k| top[k] + right[k]),
+                lanes(|k| left[k] - top[k]),
+            ];
+            for (a, f) in forces.iter().enumerate() {
+                let rd = &mut r[2 * a + c];
+                *rd = lanes(|k| rd[k] + s * f[k]);
+            }
+        }
+    }
+}
+
+/// `[f(0), f(1)]`, always inlined.
+#[inline(always)]
+fn array2<T>(f: impl Fn(usize) -> T) -> [T; 2] {
+    [f(0), f(1)]
 }
 
 /// What the elements of a block contribute to the energy, and their smallest `J`.
@@ -188,7 +323,6 @@ impl Assembler {
         let weight = lattice.weight();
         let geometry = Geometry {
             grad,
-            weighted_grad: grad.map(|point| point.map(|dn| dn.map(|x| weight * x))),
             weight,
             block_nodes: (0..n_blocks)
                 .map(|b| {
@@ -196,6 +330,7 @@ impl Assembler {
                     std::array::from_fn(|a| elements.map(|nodes| nodes[a]))
                 })
                 .collect(),
+            q1: Q1Square::of(lattice),
         };
         Ok(Self {
             pattern,
@@ -317,7 +452,11 @@ impl Assembler {
 
     fn finish_residual(&mut self, lattice: &Lattice) -> Result<()> {
         self.check_inversion(lattice)?;
-        sum_per_node(&self.node_sources, &self.block_residuals, &mut self.residual);
+        sum_per_node(
+            &self.node_sources,
+            &self.block_residuals,
+            &mut self.residual,
+        );
         self.energy = self
             .element_lanes()
             .map(|(b, k)| self.summaries[b].energy[k])
@@ -448,9 +587,12 @@ fn sum_per_node(node_sources: &[[usize; 4]], blocks: &[DofLanes], out: &mut [f64
         .zip(node_sources.par_iter())
         .with_min_len(256)
         .for_each(|(pair, sources)| {
-            for (c, x) in pair.iter_mut().enumerate() {
-                *x = sources.iter().map(|&s| flat[s + c * LANES]).sum();
+            let mut sum = [0.0; 2];
+            for &s in sources {
+                let values = &flat[s..=s + LANES];
+                sum = [sum[0] + values[0], sum[1] + values[LANES]];
             }
+            pair.copy_from_slice(&sum);
         });
 }
 
@@ -511,14 +653,15 @@ fn block_forces<E: StrainEnergy>(
     mut tangents: Option<&mut BlockTangents>,
 ) {
     let ue = gather(u, &geometry.block_nodes[b]);
+    let modes = geometry.q1.modes(&ue);
     let (points, energy) = (problem.point_block(b), problem.energy());
     *summary = BlockSummary::default();
-    *residual = [[0.0; LANES]; ELEMENT_DOFS];
+    let mut stresses = PointSums::ZERO;
     if let Some(t) = tangents.as_deref_mut() {
         t.sum = [[0.0; LANES]; SYMMETRIC_ENTRIES];
     }
     for (g, at) in points.iter().enumerate() {
-        let mut f = displacement_gradient(&ue, &geometry.grad[g]);
+        let mut f = Q1Square::gradient(&modes, g);
         for diagonal in [0, 3] {
             f[diagonal] = lanes(|k| f[diagonal][k] + 1.0);
         }
@@ -541,8 +684,10 @@ fn block_forces<E: StrainEnergy>(
         };
         let w = geometry.weight;
         summary.energy = lanes(|k| summary.energy[k] + w * psi[k]);
-        add_nodal_forces(residual, &stress, &geometry.weighted_grad[g]);
+        stresses.add(&stress, g);
     }
+    *residual = [[0.0; LANES]; ELEMENT_DOFS];
+    geometry.q1.add_nodal_forces(&stresses, residual);
     add_body_force(problem, b, &ue, geometry.weight, summary, residual);
 }
 
@@ -576,33 +721,14 @@ fn add_body_force<E: StrainEnergy>(
 /// The corner values `x[2 p + c]` of the elements of a block, `[2 a + c][lane]`.
 #[inline(always)]
 fn gather(x: &[f64], nodes: &[Lanes<usize>; 4]) -> DofLanes {
-    array(|dof| lanes(|k| x[2 * nodes[dof / 2][k] + dof % 2]))
-}
-
-/// `grad x = sum_b x_b ⊗ grad N_b` at one quadrature point of the elements (lanes) of
-/// a block, from their corner values `xe` (see [`gather`]) and the shape gradients
-/// `dn[b][l]` there.
-#[inline(always)]
-fn displacement_gradient(xe: &DofLanes, dn: &[[f64; 2]; 4]) -> MatLanes {
-    array(|entry| {
-        let (d, l) = (entry / 2, entry % 2);
-        lanes(|k| {
-            xe[d][k] * dn[0][l]
-                + xe[2 + d][k] * dn[1][l]
-                + xe[4 + d][k] * dn[2][l]
-                + xe[6 + d][k] * dn[3][l]
-        })
-    })
-}
-
-/// `r_{a c} += sum_j P[c j] w dN_a/dX_j`: the nodal forces of a stress given at one
-/// quadrature point of the elements (lanes) of a block, `wdn[a][j] = w dN_a/dX_j`.
-#[inline(always)]
-fn add_nodal_forces(r: &mut DofLanes, p: &MatLanes, wdn: &[[f64; 2]; 4]) {
-    for (dof, rd) in r.iter_mut().enumerate() {
-        let (a, c) = (dof / 2, dof % 2);
-        *rd = lanes(|k| rd[k] + (p[2 * c][k] * wdn[a][0] + p[2 * c + 1][k] * wdn[a][1]));
+    let (pairs, _) = x.as_chunks::<2>();
+    let mut xe = [[0.0; LANES]; ELEMENT_DOFS];
+    for (a, corner) in nodes.iter().enumerate() {
+        for (k, &p) in corner.iter().enumerate() {
+            [xe[2 * a][k], xe[2 * a + 1][k]] = pairs[p];
+        }
     }
+    xe
 }
 
 /// Stores the upper triangle (see [`UPPER`]) of a batch of tangents in `upper` and adds
@@ -635,10 +761,7 @@ fn symmetric_product(a: &SymmetricLanes, df: &MatLanes) -> MatLanes {
 
 /// [`block_product`] over a chunk of blocks. Compiled for AVX-512, AVX2 and NEON with
 /// runtime dispatch (no fused multiply–adds, so every version gives the same bits).
-#[multiversion::multiversion(targets(
-    "x86_64+avx2",
-    "aarch64+neon"
-))]
+#[multiversion::multiversion(targets("x86_64+avx2", "aarch64+neon"))]
 fn block_products(
     x: &[f64],
     nodes: &[[Lanes<usize>; 4]],
@@ -663,12 +786,14 @@ fn block_product(
     geometry: &Geometry,
     out: &mut DofLanes,
 ) {
-    let xe = gather(x, nodes);
-    *out = [[0.0; LANES]; ELEMENT_DOFS];
+    let modes = geometry.q1.modes(&gather(x, nodes));
+    let mut sums = PointSums::ZERO;
     for (g, a) in tangents.points.iter().enumerate() {
-        let df = displacement_gradient(&xe, &geometry.grad[g]);
-        add_nodal_forces(out, &symmetric_product(a, &df), &geometry.weighted_grad[g]);
+        let df = Q1Square::gradient(&modes, g);
+        sums.add(&symmetric_product(a, &df), g);
     }
+    *out = [[0.0; LANES]; ELEMENT_DOFS];
+    geometry.q1.add_nodal_forces(&sums, out);
 }
 
 /// `K_{(a c), (b d)} += w sum_{j l} dN_a/dX_j A[(2c + j), (2d + l)] dN_b/dX_l` into the

@@ -157,7 +157,8 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
             }
         }
         let rest = PointBatch::of(&[MaterialPoint::passive(Vec2::x()); LANES]);
-        self.batches.resize(lattice.n_blocks(), [rest; GAUSS_POINTS]);
+        self.batches
+            .resize(lattice.n_blocks(), [rest; GAUSS_POINTS]);
         refresh_batches(lattice, &self.points, &mut self.batches);
     }
 
