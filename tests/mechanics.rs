@@ -367,11 +367,17 @@ fn too_few_iterations_and_bad_activations_are_errors() {
 
 /// The matrix-free tangent product equals the assembled sparse tangent times the vector
 /// and the central finite difference of the residual; a residual-only evaluation gives
-/// bitwise the residual of a full one.
+/// bitwise the residual of a full one. On a lattice whose element count is a multiple
+/// of the block width and on one whose last element block is padded.
 #[test]
 fn matrix_free_tangent_is_the_derivative_of_the_residual() {
+    for (nx, ny) in [(12, 10), (11, 9)] {
+        check_matrix_free_tangent(grid(nx, ny));
+    }
+}
+
+fn check_matrix_free_tangent(g: Grid) {
     use cardiomech::mechanics::assembly::Assembler;
-    let g = grid(12, 10);
     let v = cardiomech::mechanics::synthetic::spiral_potential(&g, 80.0, 0.3);
     let gamma: Vec<f64> = v.iter().map(|v| -0.2 * v).collect();
     let mut problem =

@@ -822,6 +822,52 @@ fn add_stiffness(k: &mut [f64], a: &Tangent, dn: &[[f64; 2]; 4], w: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::constitutive::batch::mat_at;
+    use crate::constitutive::Mat2;
+    use crate::grid::Grid;
+
+    /// Corner values and a stress field per lane, arbitrary but fixed.
+    fn samples() -> (DofLanes, [MatLanes; GAUSS_POINTS]) {
+        let value = |i: usize| ((i as f64) * 0.77).sin() + 0.1 * i as f64;
+        let xe = array(|dof| lanes(|k| value(8 * k + dof)));
+        let p = std::array::from_fn(|g| array(|e| lanes(|k| value(100 + 16 * g + 4 * e + k))));
+        (xe, p)
+    }
+
+    /// The corner-sum form of the gradient and of the nodal forces is the
+    /// shape-function form `sum_a x_a ⊗ grad N_a` / `sum_g w P_g grad N_a` of the lattice's
+    /// tables (to round-off).
+    #[test]
+    fn corner_sum_form_is_the_shape_function_form() {
+        let lattice = Lattice::new(Grid::try_new(8, 8, 2.5, [0.0, 0.0]).unwrap());
+        let q1 = Q1Square::of(&lattice);
+        let (xe, stress) = samples();
+        let modes = q1.modes(&xe);
+        let mut sums = PointSums::ZERO;
+        for (g, p) in stress.iter().enumerate() {
+            sums.add(p, g);
+        }
+        let mut forces = [[0.0; LANES]; ELEMENT_DOFS];
+        q1.add_nodal_forces(&sums, &mut forces);
+        for k in 0..LANES {
+            let ue: [f64; ELEMENT_DOFS] = std::array::from_fn(|dof| xe[dof][k]);
+            for g in 0..GAUSS_POINTS {
+                let expected = lattice.deformation_gradient(&ue, g) - Mat2::identity();
+                let found = mat_at(&Q1Square::gradient(&modes, g), k);
+                assert!((found - expected).amax() <= 1e-14, "grad at point {g}");
+            }
+            for dof in 0..ELEMENT_DOFS {
+                let (a, c) = (dof / 2, dof % 2);
+                let expected: f64 = (0..GAUSS_POINTS)
+                    .map(|g| {
+                        let (p, dn) = (mat_at(&stress[g], k), lattice.shape_gradients(g)[a]);
+                        lattice.weight() * (p[(c, 0)] * dn.x + p[(c, 1)] * dn.y)
+                    })
+                    .sum();
+                assert!((forces[dof][k] - expected).abs() <= 1e-13, "force {dof}");
+            }
+        }
+    }
 
     #[test]
     fn upper_index_enumerates_the_upper_triangle() {
