@@ -856,7 +856,7 @@ mod tests {
                 let found = mat_at(&Q1Square::gradient(&modes, g), k);
                 assert!((found - expected).amax() <= 1e-14, "grad at point {g}");
             }
-            for dof in 0..ELEMENT_DOFS {
+            for (dof, force) in forces.iter().enumerate() {
                 let (a, c) = (dof / 2, dof % 2);
                 let expected: f64 = (0..GAUSS_POINTS)
                     .map(|g| {
@@ -864,7 +864,7 @@ mod tests {
                         lattice.weight() * (p[(c, 0)] * dn.x + p[(c, 1)] * dn.y)
                     })
                     .sum();
-                assert!((forces[dof][k] - expected).abs() <= 1e-13, "force {dof}");
+                assert!((force[k] - expected).abs() <= 1e-13, "force {dof}");
             }
         }
     }
