@@ -1,6 +1,6 @@
-//! Structure-of-arrays batches of material points: the four Gauss points of an element
-//! evaluated together, one SIMD lane per point (the ionic models' `step` does the same
-//! over cells).
+//! Structure-of-arrays batches of material points evaluated together, one SIMD lane
+//! per point (the ionic models' `step` does the same over cells); the mechanics
+//! assembler puts one Gauss point of four consecutive elements in a batch.
 //!
 //! A 2x2 matrix at [`LANES`] points is a [`MatLanes`], `m[2 i + j][k] = M_ij` at point
 //! `k` (the row-major flattening of [`crate::constitutive`]); a tangent is
@@ -11,7 +11,7 @@
 
 use super::{Mat2, MaterialPoint, Response, Tangent, Vec2};
 
-/// Points per batch: the 2 x 2 Gauss points of a Q1 element.
+/// Points per batch (the mechanics assembler's element blocks: one element per lane).
 pub const LANES: usize = 4;
 
 /// One scalar (by default; one `T`) per point of a batch.

@@ -104,8 +104,8 @@ pub trait StrainEnergy: Send + Sync {
         self.evaluate(f, at).tangent
     }
 
-    /// [`StrainEnergy::evaluate`] at the [`LANES`] points of a batch (the Gauss points
-    /// of an element), structure of arrays. Default: the per-point evaluation, lane by
+    /// [`StrainEnergy::evaluate`] at the [`LANES`] points of a batch (one Gauss point of
+    /// four elements in the mechanics assembler), structure of arrays. Default: the per-point evaluation, lane by
     /// lane; override it with a lane-wise closed form that vectorises (it must agree
     /// with `evaluate` to round-off).
     #[inline(always)]

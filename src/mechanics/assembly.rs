@@ -20,6 +20,12 @@
 //! into every slot. Element contributions are computed in parallel (rayon) into
 //! per-element buffers and then summed per node (or per matrix slot) in a fixed order:
 //! results do not depend on the thread count.
+//!
+//! The element loops run over blocks of [`LANES`] consecutive elements, one element per
+//! SIMD lane (the energy is evaluated for one Gauss point of the four elements at a
+//! time), and write `grad u` and the nodal forces in the corner-sum (mean + hourglass)
+//! form of the square Q1 element; the point tangents are kept as their upper
+//! triangles. See `docs/mechanics.md` (Measurements) for what each step saved.
 
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use rayon::prelude::*;

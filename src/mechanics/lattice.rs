@@ -114,13 +114,6 @@ impl Lattice {
         std::array::from_fn(|k| (LANES * b + k).min(self.n_elements() - 1))
     }
 
-    /// How many lanes of block `b` hold distinct elements (`LANES` but in a padded
-    /// last block).
-    #[inline]
-    pub fn block_len(&self, b: usize) -> usize {
-        (self.n_elements() - LANES * b).min(LANES)
-    }
-
     /// Quadrature weight of every Gauss point, `h^2 / 4` (reference area).
     #[inline]
     pub fn weight(&self) -> f64 {
