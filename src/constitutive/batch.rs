@@ -1,6 +1,6 @@
-//! Structure-of-arrays batches of material points: the four Gauss points of an element
-//! evaluated together, one SIMD lane per point (the ionic models' `step` does the same
-//! over cells).
+//! Structure-of-arrays batches of material points evaluated together, one SIMD lane
+//! per point (the ionic models' `step` does the same over cells); the mechanics
+//! assembler puts one Gauss point of four consecutive elements in a batch.
 //!
 //! A 2x2 matrix at [`LANES`] points is a [`MatLanes`], `m[2 i + j][k] = M_ij` at point
 //! `k` (the row-major flattening of [`crate::constitutive`]); a tangent is
@@ -11,11 +11,11 @@
 
 use super::{Mat2, MaterialPoint, Response, Tangent, Vec2};
 
-/// Points per batch: the 2 x 2 Gauss points of a Q1 element.
+/// Points per batch (the mechanics assembler's element blocks: one element per lane).
 pub const LANES: usize = 4;
 
-/// One scalar per point of a batch.
-pub type Lanes = [f64; LANES];
+/// One scalar (by default; one `T`) per point of a batch.
+pub type Lanes<T = f64> = [T; LANES];
 
 /// A 2x2 matrix per point of a batch: `m[2 i + j][k]` is entry `(i, j)` at point `k`.
 pub type MatLanes = [Lanes; 4];
@@ -73,15 +73,16 @@ impl ActiveBatch {
     /// The active parts of `Fo` with reference fibres `n` (the per-point formulas of
     /// `ActiveStrain::evaluate` ([`super::active_strain`]: `G = adj(Fo) / Jo`)). A singular `Fo` gives
     /// non-finite values, which the solver reports as a non-finite residual.
+    #[inline(always)]
     pub fn of(fo: &MatLanes, n: &VecLanes) -> Self {
         let jo = determinant(fo);
-        let adjugate = [fo[3], fo[1].map(|x| -x), fo[2].map(|x| -x), fo[0]];
+        let adjugate = [fo[3], lanes(|k| -fo[1][k]), lanes(|k| -fo[2][k]), fo[0]];
         let m: VecLanes = array(|i| lanes(|k| fo[2 * i][k] * n[0][k] + fo[2 * i + 1][k] * n[1][k]));
         let norm = lanes(|k| (m[0][k] * m[0][k] + m[1][k] * m[1][k]).sqrt());
         Self {
-            fo_inverse: adjugate.map(|e| lanes(|k| e[k] / jo[k])),
+            fo_inverse: array(|e| lanes(|k| adjugate[e][k] / jo[k])),
             jo,
-            fibre: m.map(|c| lanes(|k| c[k] / norm[k])),
+            fibre: array(|c| lanes(|k| m[c][k] / norm[k])),
         }
     }
 }
@@ -89,7 +90,13 @@ impl ActiveBatch {
 impl PointBatch {
     /// The batch of `points`.
     pub fn of(points: &[MaterialPoint; LANES]) -> Self {
-        let (fo, fibre) = (mat_lanes(|k| points[k].fo), vec_lanes(|k| points[k].fibre));
+        Self::from_points(|k| points[k])
+    }
+
+    /// The batch of the points `point(k)`.
+    #[inline(always)]
+    pub fn from_points(point: impl Fn(usize) -> MaterialPoint) -> Self {
+        let (fo, fibre) = (mat_lanes(|k| point(k).fo), vec_lanes(|k| point(k).fibre));
         Self {
             fo,
             fibre,
@@ -252,7 +259,7 @@ pub fn mat_mul_transposed(a: &MatLanes, b: &MatLanes) -> MatLanes {
 /// `s M` per lane.
 #[inline(always)]
 pub fn scale(s: &Lanes, m: &MatLanes) -> MatLanes {
-    m.map(|row| lanes(|k| s[k] * row[k]))
+    array(|e| lanes(|k| s[k] * m[e][k]))
 }
 
 /// `Jo M^T C M` per lane (see [`super::active_strain`]): block `(r, k)` of the pulled
