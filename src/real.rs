@@ -1,4 +1,4 @@
-//! The floating-point types the rigid electrical path runs in: `f64` (the default
+//! The floating-point types the electrical fields run in: `f64` (the default
 //! everywhere) and `f32`.
 //!
 //! [`Real`] is [`num_traits::Float`] (arithmetic, fused multiply–add, `sqrt`, ...)
@@ -9,11 +9,13 @@
 //!
 //! Generic over `T: Real` (with `T = f64` as default type parameter): the ionic models
 //! ([`crate::ionic::IonicModel`], [`crate::ionic::AlievPanfilov`]), the 5-point
-//! diffusion ([`crate::fd::ConstantDiagonal`], [`crate::fd::DiffusionOperator`]) and
-//! the tissue stepper ([`crate::electrics::TissueStepper`],
-//! [`crate::electrics::TissueState`]). Everything else — time, parameters, the
-//! `TensorDiffusion` of a deformed tissue, the mechanics and the coupled stepper,
-//! observables and files — is `f64` only. `f32` halves the memory traffic and doubles
+//! diffusion ([`crate::fd::ConstantDiagonal`], [`crate::fd::DiffusionOperator`]), the
+//! tensor diffusion of a deformed tissue ([`crate::fd::TensorDiffusion`]), the
+//! stretch-activated source ([`crate::coupled::SacSource`]), the tissue stepper
+//! ([`crate::electrics::TissueStepper`], [`crate::electrics::TissueState`]) and the
+//! electrics of the coupled stepper ([`crate::coupled::CoupledStepper`]). Everything
+//! else — time, parameters, the coupled state, the mechanics, the transfer, observables
+//! and files — is `f64` only. `f32` halves the memory traffic and doubles
 //! the SIMD lanes of the semi-implicit Aliev–Panfilov kernel (see `docs/electrics.md`
 //! for its speed and accuracy).
 

@@ -34,8 +34,8 @@
 //! implementing `IonicModel<f32>` (e.g. `AlievPanfilov<f32>`) with an operator
 //! implementing `DiffusionOperator<f32>` (e.g. `ConstantDiagonal<f32>`), on
 //! `TissueState<f32>`. Time and `dt` stay `f64` (the kernels get `dt` rounded to `T`;
-//! the time of step `k` is still `t0 + k dt` in `f64`). The tensor diffusion of the
-//! coupled path is `f64` only.
+//! the time of step `k` is still `t0 + k dt` in `f64`). The coupled path runs it with
+//! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
 use rayon::prelude::*;
 
