@@ -366,10 +366,14 @@ impl Transfer {
         self.check_fine("deformation", out.grid())?;
         fibres.check_grid(self.fine())?;
         let p = &self.prolongation;
-        for (c, scratch) in f_coarse.iter().zip(&mut self.prolongation_scratch) {
-            p.input.check_len("deformation gradient", c)?;
-            p.along_x.along_rows(c, p.input.nx(), scratch);
-        }
+        f_coarse
+            .par_iter()
+            .zip(self.prolongation_scratch.par_iter_mut())
+            .try_for_each(|(c, scratch)| {
+                p.input.check_len("deformation gradient", c)?;
+                p.along_x.along_rows(c, p.input.nx(), scratch);
+                Ok::<(), Error>(())
+            })?;
         // then, one fine row at a time: the four components along Y, J and Ic
         let nx = p.output.nx();
         let scratch = &self.prolongation_scratch;
