@@ -210,6 +210,24 @@ pub fn ensure_non_negative(name: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Checks that every `(what, expected, found)` value count matches.
+///
+/// # Errors
+/// [`Error::ShapeMismatch`] naming the first that does not.
+pub fn ensure_counts<const N: usize>(counts: [(&'static str, usize, usize); N]) -> Result<()> {
+    match counts
+        .into_iter()
+        .find(|&(_, expected, found)| expected != found)
+    {
+        None => Ok(()),
+        Some((what, expected, found)) => Err(Error::ShapeMismatch {
+            what,
+            expected: format!("{expected} values"),
+            found: format!("{found} values"),
+        }),
+    }
+}
+
 /// Checks that `value` is finite.
 ///
 /// # Errors

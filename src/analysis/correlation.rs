@@ -318,22 +318,17 @@ impl Correlator {
     /// 2D forward DFT of `self.real` into `self.columns` (column-major spectrum).
     fn forward(&mut self) {
         let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
-        let rows_per_band = ny.div_ceil(Self::BANDS);
         let row_forward = &self.row_forward;
-        self.real
-            .par_chunks_mut(rows_per_band * nx)
-            .zip(self.rows.par_chunks_mut(rows_per_band * bins))
-            .zip(self.scratch.par_iter_mut())
-            .for_each(|((real, spectra), scratch)| {
-                for (row, spectrum) in real
-                    .chunks_exact_mut(nx)
-                    .zip(spectra.chunks_exact_mut(bins))
-                {
-                    row_forward
-                        .process_with_scratch(row, spectrum, scratch)
-                        .expect("buffer lengths are fixed at construction");
-                }
-            });
+        rows_in_bands(
+            (&mut self.real, nx),
+            (&mut self.rows, bins),
+            &mut self.scratch,
+            |row, spectrum, scratch| {
+                row_forward
+                    .process_with_scratch(row, spectrum, scratch)
+                    .expect("buffer lengths are fixed at construction");
+            },
+        );
         transpose(&self.rows, &mut self.columns, ny, bins);
         columns_in_bands(
             &*self.column_forward,
@@ -355,30 +350,49 @@ impl Correlator {
             &mut self.scratch,
         );
         transpose(&self.columns, &mut self.rows, bins, ny);
-        let rows_per_band = ny.div_ceil(Self::BANDS);
         let row_inverse = &self.row_inverse;
-        self.rows
-            .par_chunks_mut(rows_per_band * bins)
-            .zip(self.real.par_chunks_mut(rows_per_band * nx))
-            .zip(self.scratch.par_iter_mut())
-            .for_each(|((spectra, real), scratch)| {
-                for (spectrum, row) in spectra
-                    .chunks_exact_mut(bins)
-                    .zip(real.chunks_exact_mut(nx))
-                {
-                    // The X transform of a real field is real at kx = 0 (and kx = nx/2):
-                    // drop the round-off imaginary parts the real inverse transform
-                    // expects to be zero.
-                    spectrum[0].im = 0.0;
-                    if nx.is_multiple_of(2) {
-                        spectrum[bins - 1].im = 0.0;
-                    }
-                    row_inverse
-                        .process_with_scratch(spectrum, row, scratch)
-                        .expect("buffer lengths are fixed at construction");
+        rows_in_bands(
+            (&mut self.rows, bins),
+            (&mut self.real, nx),
+            &mut self.scratch,
+            |spectrum, row, scratch| {
+                // The X transform of a real field is real at kx = 0 (and kx = nx/2): drop
+                // the round-off imaginary parts the real inverse transform expects to be
+                // zero.
+                spectrum[0].im = 0.0;
+                if nx.is_multiple_of(2) {
+                    spectrum[bins - 1].im = 0.0;
                 }
-            });
+                row_inverse
+                    .process_with_scratch(spectrum, row, scratch)
+                    .expect("buffer lengths are fixed at construction");
+            },
+        );
     }
+}
+
+/// Calls `transform(row_in, row_out, scratch)` for every pair of rows of `input` and
+/// `output` (given with their row lengths, the same number of rows), in
+/// [`Correlator::BANDS`] parallel bands of whole rows, one scratch buffer each.
+fn rows_in_bands<A: Send, B: Send>(
+    (input, in_len): (&mut [A], usize),
+    (output, out_len): (&mut [B], usize),
+    scratch: &mut [Vec<Complex<f64>>],
+    transform: impl Fn(&mut [A], &mut [B], &mut [Complex<f64>]) + Sync,
+) {
+    let per_band = (input.len() / in_len).div_ceil(Correlator::BANDS);
+    input
+        .par_chunks_mut(per_band * in_len)
+        .zip(output.par_chunks_mut(per_band * out_len))
+        .zip(scratch.par_iter_mut())
+        .for_each(|((input, output), scratch)| {
+            for (row_in, row_out) in input
+                .chunks_exact_mut(in_len)
+                .zip(output.chunks_exact_mut(out_len))
+            {
+                transform(row_in, row_out, scratch);
+            }
+        });
 }
 
 /// Runs `fft` (length `len`) on each of the `count` contiguous columns of `columns`,

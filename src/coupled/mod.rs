@@ -29,7 +29,7 @@ pub use sac::{SacForm, SacSource, StretchActivatedCurrent};
 use crate::conduction::{Conductivity, DeformedConduction};
 use crate::constitutive::{StrainEnergy, Vec2};
 use crate::electrics::tissue::{TissueState, TissueStepper};
-use crate::error::{Error, Result};
+use crate::error::{ensure_counts, Error, Result};
 use crate::fd::TensorDiffusion;
 use crate::fibres::FibreField;
 use crate::grid::Grid;
@@ -505,7 +505,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
     fn check_fits(&self, state: &CoupledState) -> Result<()> {
         let tissue = &state.tissue;
         let ns = self.ionic().n_states();
-        let expected = [
+        ensure_counts([
             ("potential", self.grid().len(), tissue.v().len()),
             (
                 "ionic states",
@@ -525,17 +525,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
                     .as_ref()
                     .map_or(2 * self.mechanics_grid().len(), Vec::len),
             ),
-        ];
-        for (what, expected, found) in expected {
-            if expected != found {
-                return Err(Error::ShapeMismatch {
-                    what,
-                    expected: format!("{expected} values"),
-                    found: format!("{found} values"),
-                });
-            }
-        }
-        Ok(())
+        ])
     }
 
     /// One mechanics interval: [`CoupledStepper::update_mechanics`], then

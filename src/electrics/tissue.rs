@@ -39,7 +39,7 @@
 
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::{ensure_counts, Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
 use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
@@ -202,19 +202,10 @@ impl<T: Real> TissueState<T> {
     /// [`Error::ShapeMismatch`] if the two states differ in size; [`Error::NonFinite`]
     /// if a value overflows `T` (this state is then partly overwritten).
     pub fn assign_rounded<U: Real>(&mut self, other: &TissueState<U>) -> Result<()> {
-        let sizes = [
+        ensure_counts([
             ("potential", self.v.len(), other.v.len()),
             ("ionic states", self.states.len(), other.states.len()),
-        ];
-        for (what, expected, found) in sizes {
-            if expected != found {
-                return Err(Error::ShapeMismatch {
-                    what,
-                    expected: format!("{expected} values"),
-                    found: format!("{found} values"),
-                });
-            }
-        }
+        ])?;
         let round = |dst: &mut [T], src: &[U]| {
             for (d, s) in dst.iter_mut().zip(src) {
                 *d = T::narrow(s.widen());
