@@ -31,9 +31,11 @@ pub trait DiffusionOperator<T: Real = f64>: Sync {
     /// The grid the operator acts on.
     fn grid(&self) -> &Grid;
 
-    /// Writes `(Div K Grad v)(i, j)` for every `i` of row `j` into `out` (length `nx`).
-    /// `v` is the whole field (layout of [`crate::grid`]).
-    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]);
+    /// Writes `(Div K Grad v)(i, j)` for every `i` of row `j` into `out` (length `nx`),
+    /// given the rows `j - 1`, `j`, `j + 1` of `v` (periodic): the operators are 3-row
+    /// (at most 9-point) stencils, which lets the tissue stepper hand each thread its own
+    /// band of rows (see [`crate::electrics::tissue`]).
+    fn apply_row(&self, j: usize, rows: StencilRows<'_, T>, out: &mut [T]);
 
     /// An upper bound on the spectral radius of the operator (Gershgorin), in 1/time
     /// (computed in `f64` whatever `T`).
@@ -45,11 +47,37 @@ pub trait DiffusionOperator<T: Real = f64>: Sync {
         2.0 / self.spectral_radius_bound()
     }
 
-    /// Applies the operator to the whole field (serial, row by row).
+    /// Applies the operator to the whole field `v` (layout of [`crate::grid`]; serial,
+    /// row by row).
     fn apply(&self, v: &[T], out: &mut [T]) {
-        let nx = self.grid().nx();
-        for (j, row) in out.chunks_exact_mut(nx).enumerate() {
-            self.apply_row(v, j, row);
+        let grid = *self.grid();
+        for (j, row) in out.chunks_exact_mut(grid.nx()).enumerate() {
+            self.apply_row(j, StencilRows::of(&grid, v, j), row);
+        }
+    }
+}
+
+/// The rows `j - 1`, `j`, `j + 1` (periodic) of a field that a 3-row stencil reads to
+/// compute row `j` ([`DiffusionOperator::apply_row`]), each of length `nx`.
+#[derive(Clone, Copy, Debug)]
+pub struct StencilRows<'a, T> {
+    /// Row `j - 1` (row `ny - 1` for `j = 0`).
+    pub below: &'a [T],
+    /// Row `j`.
+    pub here: &'a [T],
+    /// Row `j + 1` (row `0` for `j = ny - 1`).
+    pub above: &'a [T],
+}
+
+impl<'a, T> StencilRows<'a, T> {
+    /// The rows around row `j` of the whole field `v` on `grid`.
+    pub fn of(grid: &Grid, v: &'a [T], j: usize) -> Self {
+        let nx = grid.nx();
+        let (jm, jp) = grid.neighbours_y(j);
+        Self {
+            below: &v[jm * nx..(jm + 1) * nx],
+            here: &v[j * nx..(j + 1) * nx],
+            above: &v[jp * nx..(jp + 1) * nx],
         }
     }
 }
@@ -117,19 +145,15 @@ impl<T: Real> DiffusionOperator<T> for ConstantDiagonal<T> {
         &self.grid
     }
 
-    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]) {
+    fn apply_row(&self, _j: usize, rows: StencilRows<'_, T>, out: &mut [T]) {
         let nx = self.grid.nx();
-        let (jm, jp) = self.grid.neighbours_y(j);
         let (cx, cy) = self.weights();
         let stencil = FivePoint {
             c0: T::narrow(-2.0 * (cx + cy)),
             cx: T::narrow(cx),
             cy: T::narrow(cy),
         };
-        let row = &v[j * nx..(j + 1) * nx];
-        let below = &v[jm * nx..(jm + 1) * nx];
-        let above = &v[jp * nx..(jp + 1) * nx];
-        five_point_row(&stencil, row, below, above, &mut out[..nx]);
+        five_point_row(&stencil, rows.here, rows.below, rows.above, &mut out[..nx]);
     }
 
     fn spectral_radius_bound(&self) -> f64 {
@@ -614,13 +638,13 @@ impl<T: Real> DiffusionOperator<T> for TensorDiffusion<T> {
         &self.grid
     }
 
-    fn apply_row(&self, v: &[T], j: usize, out: &mut [T]) {
+    fn apply_row(&self, j: usize, field: StencilRows<'_, T>, out: &mut [T]) {
         let nx = self.grid.nx();
-        let (jm, jp) = self.grid.neighbours_y(j);
+        let jm = self.grid.neighbours_y(j).0;
         let rows = Rows {
-            below: &v[jm * nx..(jm + 1) * nx],
-            here: &v[j * nx..(j + 1) * nx],
-            above: &v[jp * nx..(jp + 1) * nx],
+            below: field.below,
+            here: field.here,
+            above: field.above,
             x_face: &self.x_face[j * nx..(j + 1) * nx],
             y_face: &self.y_face[j * nx..(j + 1) * nx],
             y_face_below: &self.y_face[jm * nx..(jm + 1) * nx],

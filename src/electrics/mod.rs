@@ -1,5 +1,6 @@
 //! The tissue stepper, spiral-initiation protocols and electrical observables.
 
+mod bands;
 pub mod observables;
 pub mod protocol;
 pub mod tissue;

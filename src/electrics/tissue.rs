@@ -8,17 +8,19 @@
 //!
 //! # Parallel design
 //!
-//! The grid is cut into bands of whole rows; rayon hands the bands to its threads. For
-//! each row of a band the stepper writes `L v` of that row into a one-row scratch
-//! buffer owned by the band, adds the source, and calls the model's batched kernel on
-//! the row, which reads the old `v` (shared, read-only) and writes the new `v` into a
-//! second buffer and the states in place. Every cell's new value is a function of old
-//! values only, computed by the same instructions whatever thread runs it, so the
-//! result is bitwise independent of the thread count and of the band size. A step
-//! makes [`BANDS_PER_THREAD`] bands per thread of the current rayon pool (one fork-join
-//! per step: at 200 x 200 a whole step is a few tens of microseconds, and every extra
-//! task and wake-up costs about a microsecond), each of at least [`MIN_BAND_CELLS`]
-//! cells. All buffers are allocated at construction; a step allocates nothing.
+//! The grid is cut into bands of whole rows, [`BANDS_PER_THREAD`] per thread of the
+//! current rayon pool and each of at least [`MIN_BAND_CELLS`] cells. A call to
+//! [`TissueStepper::run`] (or [`TissueStepper::step_with`], a run of one step) is one
+//! parallel region: each thread keeps its bands for all the steps of the call, and the
+//! threads meet at a spinning barrier between steps instead of forking and joining at
+//! every step (the private `bands` module). For each row of a band the stepper
+//! writes `L v` of that row into a one-row scratch owned by the band, adds the source,
+//! and calls the model's batched kernel on the row, which reads the old `v` and writes
+//! the new `v` into a second buffer and the states in place. Every cell's new value is
+//! a function of old values only, computed by the same instructions whatever thread
+//! runs it, so the result is bitwise independent of the thread count and of the band
+//! size. All buffers are allocated at construction; a step allocates nothing (a call
+//! allocates a few bytes of bookkeeping per band).
 //!
 //! # Blow-up detection
 //!
@@ -37,8 +39,7 @@
 //! the time of step `k` is still `t0 + k dt` in `f64`). The coupled path runs it with
 //! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
-use rayon::prelude::*;
-
+use super::bands::{BandRows, BandStep, Offender, Region, RegionBuffers, ROWS_PER_BAND};
 use crate::error::{ensure_counts, Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
@@ -260,14 +261,8 @@ pub struct TissueStepper<M, D, T: Real = f64> {
     dt: f64,
     min_band_rows: usize,
     v_next: Vec<T>,
-    row_scratch: Vec<T>,
-}
-
-/// A non-finite or exploding value found in a band: flat node index, field, value.
-struct Offender {
-    index: usize,
-    field: &'static str,
-    value: f64,
+    /// Scratch, halo and edge rows of a parallel region, for the most bands possible.
+    region_rows: Vec<T>,
 }
 
 impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> {
@@ -290,7 +285,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             dt,
             min_band_rows,
             v_next: vec![T::zero(); grid.len()],
-            row_scratch: vec![T::zero(); n_bands * grid.nx()],
+            region_rows: vec![T::zero(); n_bands * ROWS_PER_BAND * grid.nx()],
         })
     }
 
@@ -358,27 +353,66 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
         self.step_with(state, &NoSource)
     }
 
-    /// Advances `state` by `n` steps with `source`. The time after step `k` is
-    /// `t0 + k dt` (`t0` the time on entry), not a running sum of `dt`: a run of
-    /// 30000 steps of 0.02 ends at `t0 + 600` to the last bit.
+    /// Advances `state` by `n` steps with `source`, in one parallel region (see the
+    /// module docs). The time after step `k` is `t0 + k dt` (`t0` the time on entry),
+    /// not a running sum of `dt`: a run of 30000 steps of 0.02 ends at `t0 + 600` to the
+    /// last bit.
     ///
     /// # Errors
-    /// As [`TissueStepper::step_with`]; the run stops at the first error.
+    /// As [`TissueStepper::step_with`]; the run stops at the first error, with `state`
+    /// holding the last valid step.
     pub fn run<S: Source<T> + ?Sized>(
         &mut self,
         state: &mut TissueState<T>,
         n: usize,
         source: &S,
     ) -> Result<()> {
-        let t0 = state.t;
-        for k in 1..=n {
-            self.step_with(state, source)?;
-            state.t = t0 + k as f64 * self.dt;
+        self.check_state(state)?;
+        check_stability(&self.diffusion, self.dt)?;
+        if n == 0 {
+            return Ok(());
         }
-        Ok(())
+        let (t0, dt, band_rows) = (state.t, self.dt, self.band_rows());
+        let kernel = BandKernel {
+            model: &self.model,
+            diffusion: &self.diffusion,
+            source,
+            scheme: self.scheme,
+            dt_t: T::narrow(dt),
+            t0,
+            dt,
+            nx: self.grid().nx(),
+            ns: self.model.n_states(),
+        };
+        let buffers = RegionBuffers {
+            v: &mut state.v,
+            v_next: &mut self.v_next,
+            states: &mut state.states,
+            rows: &mut self.region_rows,
+        };
+        let region = Region::new(&kernel, kernel.nx, band_rows, kernel.ns, n, buffers);
+        let (valid, blow_up) = region.run(rayon::current_num_threads());
+        if valid % 2 == 1 {
+            std::mem::swap(&mut state.v, &mut self.v_next);
+        }
+        state.t = t0 + valid as f64 * dt;
+        match blow_up {
+            None => Ok(()),
+            Some(b) => {
+                let (i, j) = self.grid().ij(b.offender.index);
+                Err(Error::BlowUp {
+                    field: b.offender.field,
+                    time: t0 + (b.step + 1) as f64 * dt,
+                    i,
+                    j,
+                    value: b.offender.value,
+                })
+            }
+        }
     }
 
-    /// One step from `state.t` to `state.t + dt` with the per-cell `source`.
+    /// One step from `state.t` to `state.t + dt` with the per-cell `source` (a
+    /// [`TissueStepper::run`] of one step).
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] if `state` does not belong to this grid and model;
@@ -392,47 +426,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
         state: &mut TissueState<T>,
         source: &S,
     ) -> Result<()> {
-        self.check_state(state)?;
-        check_stability(&self.diffusion, self.dt)?;
-        let grid = *self.grid();
-        let nx = grid.nx();
-        let ns = self.model.n_states();
-        let band_rows = self.band_rows();
-        let band = band_rows * nx;
-        let band_kernel = BandKernel {
-            model: &self.model,
-            diffusion: &self.diffusion,
-            source,
-            scheme: self.scheme,
-            dt: T::narrow(self.dt),
-            t: state.t,
-            v: &state.v,
-            nx,
-            ns,
-        };
-        let offender = self
-            .v_next
-            .par_chunks_mut(band)
-            .zip(state.states.par_chunks_mut(band * ns))
-            .zip(self.row_scratch.par_chunks_mut(nx))
-            .enumerate()
-            .filter_map(|(b, ((v_out, s_out), scratch))| {
-                band_kernel.advance(b * band_rows, v_out, s_out, scratch)
-            })
-            .min_by_key(|o| o.index);
-        if let Some(o) = offender {
-            let (i, j) = grid.ij(o.index);
-            return Err(Error::BlowUp {
-                field: o.field,
-                time: state.t + self.dt,
-                i,
-                j,
-                value: o.value,
-            });
-        }
-        std::mem::swap(&mut state.v, &mut self.v_next);
-        state.t += self.dt;
-        Ok(())
+        self.run(state, 1, source)
     }
 
     /// Rows per band: the rows shared out over [`BANDS_PER_THREAD`] bands per thread of
@@ -463,50 +457,54 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
     }
 }
 
-/// Everything one band of rows needs, shared read-only by all bands of a step.
+/// Everything one band of rows needs, shared read-only by all bands of a run.
 struct BandKernel<'a, T, M: ?Sized, D: ?Sized, S: ?Sized> {
     model: &'a M,
     diffusion: &'a D,
     source: &'a S,
     scheme: Scheme,
     /// `dt` rounded to `T`.
-    dt: T,
-    t: f64,
-    v: &'a [T],
+    dt_t: T,
+    t0: f64,
+    dt: f64,
     nx: usize,
     ns: usize,
 }
 
-impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized>
-    BandKernel<'_, T, M, D, S>
+impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> BandStep<T>
+    for BandKernel<'_, T, M, D, S>
 {
-    /// Advances the rows `j0..` of one band; returns the first offending value.
-    fn advance(
-        &self,
-        j0: usize,
-        v_out: &mut [T],
-        s_out: &mut [T],
-        scratch: &mut [T],
-    ) -> Option<Offender> {
+    fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender> {
         let nx = self.nx;
-        for (r, (v_row_new, s_row)) in v_out
+        let t = self.t0 + step as f64 * self.dt;
+        let scratch = &mut *rows.scratch;
+        for (r, (v_row_new, s_row)) in rows
+            .v_new
             .chunks_exact_mut(nx)
-            .zip(s_out.chunks_exact_mut(nx * self.ns))
+            .zip(rows.states.chunks_exact_mut(nx * self.ns))
             .enumerate()
         {
             let j = j0 + r;
-            let v_row = &self.v[j * nx..(j + 1) * nx];
-            self.diffusion.apply_row(self.v, j, scratch);
-            self.source.add_row(self.t, j, v_row, scratch);
-            self.model
-                .step(self.scheme, self.dt, v_row, scratch, s_row, v_row_new);
+            let field = rows.old.around(r, nx);
+            self.diffusion.apply_row(j, field, scratch);
+            self.source.add_row(t, j, field.here, scratch);
+            self.model.step(
+                self.scheme,
+                self.dt_t,
+                field.here,
+                scratch,
+                s_row,
+                v_row_new,
+            );
             if !(all_bounded(v_row_new) && all_bounded(s_row)) {
                 return self.locate(j, v_row_new, s_row);
             }
         }
         None
     }
+}
 
+impl<T: Real, M: IonicModel<T>, D: ?Sized, S: ?Sized> BandKernel<'_, T, M, D, S> {
     /// The first out-of-bounds value of row `j` (a cold path).
     fn locate(&self, j: usize, v_row: &[T], s_row: &[T]) -> Option<Offender> {
         let bad = |x: &T| is_blow_up(*x);

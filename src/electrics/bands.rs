@@ -1,0 +1,361 @@
+//! The band-parallel region of the tissue stepper: `n` steps in one fork-join.
+//!
+//! The grid is cut into bands of whole rows. Every band owns, for the whole region, its
+//! rows of the two potential buffers (the old `v` it reads and the new `v` it writes,
+//! swapped after each step), its rows of the ionic states and a one-row scratch. The only
+//! data a band needs from another is the row just below its first row and the row just
+//! above its last (the 3-row stencil of [`DiffusionOperator::apply_row`]): after each step
+//! a band publishes its new first and last rows into its two *edge* slots of the step's
+//! parity, and at the next step its neighbours copy them into their *halo* rows. The
+//! slots alternate by parity, so a band never overwrites an edge that a neighbour still
+//! has to read.
+//!
+//! # Scheduling
+//!
+//! One region serves `steps` steps. The calling thread and up to `threads - 1` helpers
+//! (rayon tasks) *participate*: for each step, each claims the bands not yet claimed
+//! for that step (its own contiguous share of the bands first, so in the steady state
+//! each band stays on one core and in its cache), computes them, and then spins until
+//! every band of the step is done (a step barrier on one atomic counter) before moving
+//! on. A band's step is claimed by exactly one participant, through a compare-and-swap
+//! on the band's step counter, so no work is lost or repeated; the caller alone can do
+//! all of it, so a helper that starts late (its rayon worker busy elsewhere) or never
+//! only costs speed, never a deadlock. Compared to a rayon fork-join per step, the
+//! region saves the wake-up of the helper thread at every step (about 10 µs on this
+//! virtual machine, a fifth of a 200 x 200 step on 2 cores).
+//!
+//! Every new value is a function of old values only, computed by the same instructions
+//! whichever participant computes its band, so the result is bitwise independent of the
+//! thread count, of the band layout and of the schedule.
+//!
+//! # Errors and panics
+//!
+//! A band that meets an out-of-bounds value stops at that row, records the first
+//! offending node and raises a flag; the other bands finish the step and nobody starts
+//! the next one. A panic in a participant (a user's model, say) raises another flag that
+//! makes the others return at once, so the panic reaches the caller instead of leaving a
+//! participant spinning.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
+use crate::fd::StencilRows;
+use crate::real::Real;
+
+/// Spins of the step barrier (each a `spin_loop` hint, tens of cycles) before the waiting
+/// participant starts yielding its core to the scheduler.
+const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+
+/// What a band computes: one step of its rows.
+pub(super) trait BandStep<T>: Sync {
+    /// Advances the rows `j0..j0 + rows` (`rows = v_new.len() / nx`) of step `step`
+    /// (0-based within the region), reading the old potential of the band and the rows
+    /// just outside it from `rows.old`; returns the first
+    /// out-of-bounds value, if any (after which the band's remaining rows are left).
+    fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender>;
+}
+
+/// The buffers of one band for one step.
+pub(super) struct BandRows<'a, T> {
+    /// The old potential around the band.
+    pub old: OldBand<'a, T>,
+    /// The band's rows of the new potential.
+    pub v_new: &'a mut [T],
+    /// The band's rows of the ionic states (updated in place).
+    pub states: &'a mut [T],
+    /// One row of scratch.
+    pub scratch: &'a mut [T],
+}
+
+/// The old potential of a band and the rows just outside it.
+#[derive(Clone, Copy)]
+pub(super) struct OldBand<'a, T> {
+    /// The band's rows.
+    pub v: &'a [T],
+    /// The row below the band's first row.
+    pub below: &'a [T],
+    /// The row above the band's last row.
+    pub above: &'a [T],
+}
+
+impl<'a, T> OldBand<'a, T> {
+    /// The three rows around row `r` of the band (`nx` columns).
+    pub fn around(&self, r: usize, nx: usize) -> StencilRows<'a, T> {
+        let rows = self.v.len() / nx;
+        let row = |k: usize| &self.v[k * nx..(k + 1) * nx];
+        StencilRows {
+            below: if r == 0 { self.below } else { row(r - 1) },
+            here: row(r),
+            above: if r + 1 == rows {
+                self.above
+            } else {
+                row(r + 1)
+            },
+        }
+    }
+}
+
+/// A non-finite or exploding value: flat node index, field, value.
+#[derive(Clone, Debug)]
+pub(super) struct Offender {
+    /// Flat index of the node.
+    pub index: usize,
+    /// Field name.
+    pub field: &'static str,
+    /// The value (widened).
+    pub value: f64,
+}
+
+/// The first offender of a region and the step (0-based) where it appeared.
+pub(super) struct BlowUp {
+    pub step: usize,
+    pub offender: Offender,
+}
+
+/// Storage a region borrows: the two potential buffers, the states, and per band a
+/// scratch row, two halo rows and four edge rows (first and last row, two parities).
+pub(super) struct RegionBuffers<'a, T> {
+    pub v: &'a mut [T],
+    pub v_next: &'a mut [T],
+    pub states: &'a mut [T],
+    /// At least `7 * nx` values per band.
+    pub rows: &'a mut [T],
+}
+
+/// Rows of scratch storage a region needs per band (scratch, 2 halos, 4 edges).
+pub(super) const ROWS_PER_BAND: usize = 7;
+
+/// One band's data, owned by whichever participant claimed its current step.
+struct Band<'a, T> {
+    j0: usize,
+    cur: &'a mut [T],
+    next: &'a mut [T],
+    states: &'a mut [T],
+    scratch: &'a mut [T],
+    below: &'a mut [T],
+    above: &'a mut [T],
+    offender: Option<Offender>,
+}
+
+/// A band's published first and last rows of one parity.
+struct Edges<'a, T> {
+    first: &'a mut [T],
+    last: &'a mut [T],
+}
+
+impl<T: Copy> Edges<'_, T> {
+    fn publish(&mut self, band: &[T], nx: usize) {
+        self.first.copy_from_slice(&band[..nx]);
+        self.last.copy_from_slice(&band[band.len() - nx..]);
+    }
+}
+
+/// A region of `steps` steps over a set of bands.
+pub(super) struct Region<'a, T, K> {
+    kernel: &'a K,
+    nx: usize,
+    steps: usize,
+    bands: Vec<Mutex<Band<'a, T>>>,
+    /// `edges[2 * b + parity]`.
+    edges: Vec<Mutex<Edges<'a, T>>>,
+    /// Per band, the next step to be claimed.
+    claimed: Vec<AtomicUsize>,
+    /// Band-steps completed.
+    done: AtomicUsize,
+    blown: AtomicBool,
+    panicked: AtomicBool,
+}
+
+/// Locks a mutex whether or not a panicking participant poisoned it (after a panic the
+/// region only winds down).
+fn lock<X>(m: &Mutex<X>) -> MutexGuard<'_, X> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Raises the region's panic flag if dropped during a panic.
+struct PanicFlag<'a>(&'a AtomicBool);
+
+impl Drop for PanicFlag<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+}
+
+impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
+    /// A region of `steps` steps of `kernel` over bands of `band_rows` rows (the last
+    /// band may be shorter) of a grid of `nx` columns; publishes the initial edges.
+    pub fn new(
+        kernel: &'a K,
+        nx: usize,
+        band_rows: usize,
+        n_states: usize,
+        steps: usize,
+        buffers: RegionBuffers<'a, T>,
+    ) -> Self {
+        let band = band_rows * nx;
+        let mut bands = Vec::new();
+        let mut edges = Vec::new();
+        let scratch_rows = buffers.rows.chunks_exact_mut(ROWS_PER_BAND * nx);
+        for (b, (((cur, next), states), rows)) in buffers
+            .v
+            .chunks_mut(band)
+            .zip(buffers.v_next.chunks_mut(band))
+            .zip(buffers.states.chunks_mut(band * n_states))
+            .zip(scratch_rows)
+            .enumerate()
+        {
+            let mut rows = rows.chunks_exact_mut(nx);
+            let mut next_row = || rows.next().expect("ROWS_PER_BAND rows per band");
+            let (scratch, below, above) = (next_row(), next_row(), next_row());
+            for _parity in 0..2 {
+                edges.push(Mutex::new(Edges {
+                    first: next_row(),
+                    last: next_row(),
+                }));
+            }
+            lock(&edges[2 * b]).publish(cur, nx);
+            bands.push(Mutex::new(Band {
+                j0: b * band_rows,
+                cur,
+                next,
+                states,
+                scratch,
+                below,
+                above,
+                offender: None,
+            }));
+        }
+        let claimed = bands.iter().map(|_| AtomicUsize::new(0)).collect();
+        Self {
+            kernel,
+            nx,
+            steps,
+            bands,
+            edges,
+            claimed,
+            done: AtomicUsize::new(0),
+            blown: AtomicBool::new(false),
+            panicked: AtomicBool::new(false),
+        }
+    }
+
+    /// Runs the region on the calling thread and `threads - 1` rayon helpers (no more
+    /// participants than bands); returns the first blow-up (smallest node index of the
+    /// step where values first left the bounds) and the number of steps whose results
+    /// are complete and valid.
+    pub fn run(self, threads: usize) -> (usize, Option<BlowUp>) {
+        let participants = threads.clamp(1, self.bands.len());
+        rayon::in_place_scope(|scope| {
+            for p in 1..participants {
+                let region = &self;
+                scope.spawn(move |_| region.participate(p, participants));
+            }
+            self.participate(0, participants);
+        });
+        self.outcome()
+    }
+
+    /// The steps completed and the first offender, once every participant has returned.
+    fn outcome(self) -> (usize, Option<BlowUp>) {
+        let n_bands = self.bands.len();
+        let completed = self.done.load(Ordering::Acquire) / n_bands;
+        let offender = self
+            .bands
+            .into_iter()
+            .filter_map(|b| {
+                b.into_inner()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .offender
+            })
+            .min_by_key(|o| o.index);
+        match offender {
+            // the failing step is the last one completed; its results are not valid
+            Some(offender) => (
+                completed - 1,
+                Some(BlowUp {
+                    step: completed - 1,
+                    offender,
+                }),
+            ),
+            None => (completed, None),
+        }
+    }
+
+    /// Participant `p` of `participants`: claims and computes bands step by step until
+    /// the last step, a blow-up or a panic elsewhere.
+    fn participate(&self, p: usize, participants: usize) {
+        let _flag = PanicFlag(&self.panicked);
+        let n_bands = self.bands.len();
+        let first = p * n_bands / participants;
+        let mut step = self.done.load(Ordering::Acquire) / n_bands;
+        while step < self.steps {
+            if !self.wait_for(step * n_bands) || self.blown.load(Ordering::Acquire) {
+                return;
+            }
+            for b in (0..n_bands).map(|i| (first + i) % n_bands) {
+                if self.claim(b, step) {
+                    self.step_band(b, step);
+                }
+            }
+            step += 1;
+        }
+    }
+
+    /// Claims step `step` of band `b`; false if another participant has.
+    fn claim(&self, b: usize, step: usize) -> bool {
+        self.claimed[b]
+            .compare_exchange(step, step + 1, Ordering::AcqRel, Ordering::Relaxed)
+            .is_ok()
+    }
+
+    /// Spins until `target` band-steps are done (true) or a participant panicked.
+    fn wait_for(&self, target: usize) -> bool {
+        let mut spins = 0u32;
+        while self.done.load(Ordering::Acquire) < target {
+            if self.panicked.load(Ordering::Acquire) {
+                return false;
+            }
+            if spins < SPINS_BEFORE_YIELD {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        true
+    }
+
+    /// Step `step` of band `b`: halos from the neighbours' edges, the kernel, swap,
+    /// publish the new edges.
+    fn step_band(&self, b: usize, step: usize) {
+        let n_bands = self.bands.len();
+        let parity = step % 2;
+        let mut guard = lock(&self.bands[b]);
+        let band = &mut *guard;
+        let (below, above) = ((b + n_bands - 1) % n_bands, (b + 1) % n_bands);
+        band.below
+            .copy_from_slice(&lock(&self.edges[2 * below + parity]).last[..]);
+        band.above
+            .copy_from_slice(&lock(&self.edges[2 * above + parity]).first[..]);
+        let rows = BandRows {
+            old: OldBand {
+                v: &*band.cur,
+                below: &*band.below,
+                above: &*band.above,
+            },
+            v_new: &mut *band.next,
+            states: &mut *band.states,
+            scratch: &mut *band.scratch,
+        };
+        if let Some(offender) = self.kernel.step_band(step, band.j0, rows) {
+            band.offender = Some(offender);
+            self.blown.store(true, Ordering::Release);
+        }
+        std::mem::swap(&mut band.cur, &mut band.next);
+        lock(&self.edges[2 * b + 1 - parity]).publish(band.cur, self.nx);
+        drop(guard);
+        self.done.fetch_add(1, Ordering::AcqRel);
+    }
+}
