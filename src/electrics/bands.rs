@@ -106,10 +106,13 @@ pub(super) struct Offender {
     pub value: f64,
 }
 
-/// The first offender of a region and the step (0-based) where it appeared.
-pub(super) struct BlowUp {
-    pub step: usize,
-    pub offender: Offender,
+/// How a region ended.
+pub(super) enum Outcome {
+    /// All steps done.
+    Completed,
+    /// Values left the bounds at step `step` (0-based; the steps before it are valid);
+    /// `offender` is the first of them (smallest node index).
+    BlownUp { step: usize, offender: Offender },
 }
 
 /// Storage a region borrows: the two potential buffers, the states, and per band a
@@ -242,10 +245,8 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
     }
 
     /// Runs the region on the calling thread and `threads - 1` rayon helpers (no more
-    /// participants than bands); returns the first blow-up (smallest node index of the
-    /// step where values first left the bounds) and the number of steps whose results
-    /// are complete and valid.
-    pub fn run(self, threads: usize) -> (usize, Option<BlowUp>) {
+    /// participants than bands).
+    pub fn run(self, threads: usize) -> Outcome {
         let participants = threads.clamp(1, self.bands.len());
         rayon::in_place_scope(|scope| {
             for p in 1..participants {
@@ -257,10 +258,9 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         self.outcome()
     }
 
-    /// The steps completed and the first offender, once every participant has returned.
-    fn outcome(self) -> (usize, Option<BlowUp>) {
-        let n_bands = self.bands.len();
-        let completed = self.done.load(Ordering::Acquire) / n_bands;
+    /// How the region ended, once every participant has returned.
+    fn outcome(self) -> Outcome {
+        let completed = self.done.load(Ordering::Acquire) / self.bands.len();
         let offender = self
             .bands
             .into_iter()
@@ -271,15 +271,12 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
             })
             .min_by_key(|o| o.index);
         match offender {
-            // the failing step is the last one completed; its results are not valid
-            Some(offender) => (
-                completed - 1,
-                Some(BlowUp {
-                    step: completed - 1,
-                    offender,
-                }),
-            ),
-            None => (completed, None),
+            None => Outcome::Completed,
+            // the failing step is the last one completed
+            Some(offender) => Outcome::BlownUp {
+                step: completed - 1,
+                offender,
+            },
         }
     }
 

@@ -39,7 +39,7 @@
 //! the time of step `k` is still `t0 + k dt` in `f64`). The coupled path runs it with
 //! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
-use super::bands::{BandRows, BandStep, Offender, Region, RegionBuffers, ROWS_PER_BAND};
+use super::bands::{BandRows, BandStep, Offender, Outcome, Region, RegionBuffers, ROWS_PER_BAND};
 use crate::error::{ensure_counts, Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
@@ -391,21 +391,26 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             rows: &mut self.region_rows,
         };
         let region = Region::new(&kernel, kernel.nx, band_rows, kernel.ns, n, buffers);
-        let (valid, blow_up) = region.run(rayon::current_num_threads());
+        let (valid, offender) = match region.run(rayon::current_num_threads()) {
+            Outcome::Completed => (n, None),
+            Outcome::BlownUp { step, offender } => (step, Some(offender)),
+        };
+        // step k writes the buffer that was not the old one: after an odd number of
+        // valid steps, the last valid potential is in `v_next`
         if valid % 2 == 1 {
             std::mem::swap(&mut state.v, &mut self.v_next);
         }
         state.t = t0 + valid as f64 * dt;
-        match blow_up {
+        match offender {
             None => Ok(()),
-            Some(b) => {
-                let (i, j) = self.grid().ij(b.offender.index);
+            Some(o) => {
+                let (i, j) = self.grid().ij(o.index);
                 Err(Error::BlowUp {
-                    field: b.offender.field,
-                    time: t0 + (b.step + 1) as f64 * dt,
+                    field: o.field,
+                    time: t0 + (valid + 1) as f64 * dt,
                     i,
                     j,
-                    value: b.offender.value,
+                    value: o.value,
                 })
             }
         }
