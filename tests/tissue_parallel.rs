@@ -102,26 +102,38 @@ fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
 
 #[test]
 fn any_thread_count_and_band_layout_gives_the_serial_loop_bit_for_bit() {
-    // 64 x 200: bands of at least 64 rows, so 1, 2, 3 and 4 threads make 1, 2, 3 and 4
-    // bands (the last one of 8 rows); an odd and an even number of steps
-    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
-    let source = Varying { nx: 64, omega: 0.3 };
-    let s0 = start(&grid);
-    for n in [1, 2, 37] {
-        let reference = serial_reference(&grid, &s0, n, &source);
-        assert!(reference.v().iter().any(|&v| v > 0.5), "a wave is present");
-        for threads in 1..=4 {
-            let state = in_pool(threads, || {
-                let mut s = s0.clone();
-                stepper(grid).run(&mut s, n, &source).unwrap();
-                s
-            });
-            assert!(state == reference, "{threads} threads, {n} steps");
+    // bands of at least MIN_BAND_CELLS = 4096 cells, BANDS_PER_THREAD = 4 per thread:
+    // 512 x 64 makes 4 bands of 16 rows on 1 thread and 8 of 8 rows on 2, 3 (uneven
+    // shares) and 4 threads; 64 x 40 is one band, its own neighbour. An odd and an even
+    // number of steps.
+    for (nx, ny) in [(512, 64), (64, 40)] {
+        let grid = Grid::try_new(nx, ny, 1.0, [-(nx as f64) / 2.0, -(ny as f64) / 2.0]).unwrap();
+        let source = Varying { nx, omega: 0.3 };
+        let s0 = start(&grid);
+        for n in [1, 2, 37] {
+            let reference = serial_reference(&grid, &s0, n, &source);
+            assert!(reference.v().iter().any(|&v| v > 0.5), "a wave is present");
+            for threads in 1..=4 {
+                let state = in_pool(threads, || {
+                    let mut s = s0.clone();
+                    stepper(grid).run(&mut s, n, &source).unwrap();
+                    s
+                });
+                assert!(
+                    state == reference,
+                    "{nx} x {ny}, {threads} threads, {n} steps"
+                );
+            }
         }
     }
     // a run of n steps is n runs of one step (a source constant in time: `step_with`
     // keeps time as a running sum)
-    let source = Varying { nx: 64, omega: 0.0 };
+    let grid = Grid::try_new(512, 64, 1.0, [-256.0, -32.0]).unwrap();
+    let source = Varying {
+        nx: 512,
+        omega: 0.0,
+    };
+    let s0 = start(&grid);
     let stepped = in_pool(2, || {
         let (mut st, mut s) = (stepper(grid), s0.clone());
         for _ in 0..37 {

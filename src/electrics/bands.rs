@@ -17,8 +17,9 @@
 //! for that step (its own contiguous share of the bands first, so in the steady state
 //! each band stays on one core and in its cache), computes them, and then spins until
 //! every band of the step is done (a step barrier on one atomic counter) before moving
-//! on. A band's step is claimed by exactly one participant, through a compare-and-swap
-//! on the band's step counter, so no work is lost or repeated; the caller alone can do
+//! on. A band's step is claimed by exactly one participant: the claim is taking the
+//! band's lock without waiting (`try_lock`), and the band's step counter says whether
+//! the step is still to do, so no work is lost or repeated; the caller alone can do
 //! all of it, so a helper that starts late (its rayon worker busy elsewhere) or never
 //! only costs speed, never a deadlock. Compared to a rayon fork-join per step, the
 //! region saves the wake-up of the helper thread at every step (about 10 µs on this
@@ -130,6 +131,8 @@ pub(super) const ROWS_PER_BAND: usize = 7;
 
 /// One band's data, owned by whichever participant claimed its current step.
 struct Band<'a, T> {
+    /// The next step of the band to compute.
+    step: usize,
     j0: usize,
     cur: &'a mut [T],
     next: &'a mut [T],
@@ -153,6 +156,39 @@ impl<T: Copy> Edges<'_, T> {
     }
 }
 
+/// The order in which a participant claims the bands of a step: its own contiguous
+/// share upwards, then the others downwards from the band below its share, so that a
+/// participant done early takes the bands the others would reach last.
+#[derive(Clone, Copy, Debug)]
+struct ClaimOrder {
+    first: usize,
+    own: usize,
+    n_bands: usize,
+}
+
+impl ClaimOrder {
+    fn new(p: usize, participants: usize, n_bands: usize) -> Self {
+        let first = p * n_bands / participants;
+        let end = (p + 1) * n_bands / participants;
+        Self {
+            first,
+            own: end - first,
+            n_bands,
+        }
+    }
+
+    fn bands(self) -> impl Iterator<Item = usize> {
+        let Self {
+            first,
+            own,
+            n_bands,
+        } = self;
+        let own_share = (0..own).map(move |i| first + i);
+        let others = (1..=n_bands - own).map(move |k| (first + n_bands - k) % n_bands);
+        own_share.chain(others)
+    }
+}
+
 /// A region of `steps` steps over a set of bands.
 pub(super) struct Region<'a, T, K> {
     kernel: &'a K,
@@ -161,8 +197,6 @@ pub(super) struct Region<'a, T, K> {
     bands: Vec<Mutex<Band<'a, T>>>,
     /// `edges[2 * b + parity]`.
     edges: Vec<Mutex<Edges<'a, T>>>,
-    /// Per band, the next step to be claimed.
-    claimed: Vec<AtomicUsize>,
     /// Band-steps completed.
     done: AtomicUsize,
     blown: AtomicBool,
@@ -220,6 +254,7 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
             }
             lock(&edges[2 * b]).publish(cur, nx);
             bands.push(Mutex::new(Band {
+                step: 0,
                 j0: b * band_rows,
                 cur,
                 next,
@@ -230,14 +265,12 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
                 offender: None,
             }));
         }
-        let claimed = bands.iter().map(|_| AtomicUsize::new(0)).collect();
         Self {
             kernel,
             nx,
             steps,
             bands,
             edges,
-            claimed,
             done: AtomicUsize::new(0),
             blown: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
@@ -285,26 +318,17 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
     fn participate(&self, p: usize, participants: usize) {
         let _flag = PanicFlag(&self.panicked);
         let n_bands = self.bands.len();
-        let first = p * n_bands / participants;
+        let share = ClaimOrder::new(p, participants, n_bands);
         let mut step = self.done.load(Ordering::Acquire) / n_bands;
         while step < self.steps {
             if !self.wait_for(step * n_bands) || self.blown.load(Ordering::Acquire) {
                 return;
             }
-            for b in (0..n_bands).map(|i| (first + i) % n_bands) {
-                if self.claim(b, step) {
-                    self.step_band(b, step);
-                }
+            for b in share.bands() {
+                self.try_step_band(b, step);
             }
             step += 1;
         }
-    }
-
-    /// Claims step `step` of band `b`; false if another participant has.
-    fn claim(&self, b: usize, step: usize) -> bool {
-        self.claimed[b]
-            .compare_exchange(step, step + 1, Ordering::AcqRel, Ordering::Relaxed)
-            .is_ok()
     }
 
     /// Spins until `target` band-steps are done (true) or a participant panicked.
@@ -324,13 +348,20 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         true
     }
 
-    /// Step `step` of band `b`: halos from the neighbours' edges, the kernel, swap,
-    /// publish the new edges.
-    fn step_band(&self, b: usize, step: usize) {
+    /// Step `step` of band `b`, unless another participant has it or has done it:
+    /// halos from the neighbours' edges, the kernel, swap, publish the new edges. The
+    /// band's lock is the claim (`try_lock`), its step counter says whether the step is
+    /// still to do.
+    fn try_step_band(&self, b: usize, step: usize) {
+        let Ok(mut guard) = self.bands[b].try_lock() else {
+            return; // being computed by another participant (or poisoned by a panic)
+        };
+        let band = &mut *guard;
+        if band.step != step {
+            return;
+        }
         let n_bands = self.bands.len();
         let parity = step % 2;
-        let mut guard = lock(&self.bands[b]);
-        let band = &mut *guard;
         let (below, above) = ((b + n_bands - 1) % n_bands, (b + 1) % n_bands);
         band.below
             .copy_from_slice(&lock(&self.edges[2 * below + parity]).last[..]);
@@ -352,7 +383,38 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         }
         std::mem::swap(&mut band.cur, &mut band.next);
         lock(&self.edges[2 * b + 1 - parity]).publish(band.cur, self.nx);
+        band.step += 1;
         drop(guard);
         self.done.fetch_add(1, Ordering::AcqRel);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_participant_claims_every_band_once_its_own_share_first() {
+        for n_bands in 1..=9 {
+            for participants in 1..=n_bands {
+                let mut owners = vec![0; n_bands];
+                for p in 0..participants {
+                    let order: Vec<usize> =
+                        ClaimOrder::new(p, participants, n_bands).bands().collect();
+                    let mut sorted = order.clone();
+                    sorted.sort_unstable();
+                    assert_eq!(sorted, (0..n_bands).collect::<Vec<_>>());
+                    let share = ClaimOrder::new(p, participants, n_bands);
+                    for &b in &order[..share.own] {
+                        owners[b] += 1;
+                    }
+                    // after its own share, the band just below it comes first
+                    if share.own < n_bands {
+                        assert_eq!(order[share.own], (share.first + n_bands - 1) % n_bands);
+                    }
+                }
+                assert!(owners.iter().all(|&o| o == 1), "shares partition the bands");
+            }
+        }
     }
 }

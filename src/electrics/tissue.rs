@@ -49,8 +49,9 @@ use crate::real::Real;
 /// Fewest cells per rayon task (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
 
-/// Bands per rayon thread and step (see the module docs).
-pub const BANDS_PER_THREAD: usize = 1;
+/// Bands per rayon thread (see the module docs): more than one, so that a thread done
+/// early with its own share takes over the last bands of a slower one.
+pub const BANDS_PER_THREAD: usize = 4;
 
 /// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step, on
 /// fields of `T` (`f64` by default).
