@@ -165,6 +165,10 @@ impl CoupledState {
 const PREVIOUS_DISPLACEMENT: &str = "previous_displacement";
 
 /// Wall time spent in each part of a coupled run.
+///
+/// Each field is the wall time of its part. [`CoupledStepper::run`] solves the
+/// mechanics of an interval (restriction and solve) while the observers of the previous
+/// one run, so there the four can add up to more than the run's wall time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Timings {
@@ -307,16 +311,13 @@ pub struct CoupledStepper<M, E, A, T: Real = f64> {
     tissue: TissueStepper<M, TensorDiffusion<T>, T>,
     /// The electrical state in `T` during an interval's steps (unused for `f64`).
     working: Option<TissueState<T>>,
-    mechanics: QuasiStatic<E>,
-    activation: A,
+    solver: MechanicsSolver<E, A>,
     sac: SacSource<T>,
     transfer: Transfer,
     conduction: DeformedConduction,
     fibres: FibreField,
     deformation: Deformation,
     stepping: Stepping,
-    v_coarse: Vec<f64>,
-    gamma: Vec<f64>,
     ux: Vec<f64>,
     uy: Vec<f64>,
     timings: Timings,
@@ -360,16 +361,18 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         Ok(Self {
             tissue,
             working: None,
-            mechanics,
-            activation,
+            solver: MechanicsSolver {
+                mechanics,
+                activation,
+                v_coarse: coarse.zeros(),
+                gamma: coarse.zeros(),
+            },
             sac: SacSource::new(sac, grid.nx(), grid.ny()),
             transfer,
             conduction,
             fibres,
             deformation: Deformation::identity(grid),
             stepping: setup.stepping,
-            v_coarse: coarse.zeros(),
-            gamma: coarse.zeros(),
             ux: coarse.zeros(),
             uy: coarse.zeros(),
             timings: Timings::default(),
@@ -423,20 +426,16 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
     /// Mechanics errors ([`Error::NoConvergence`], [`Error::InvertedElement`], ...), an
     /// inverted prolonged deformation, or an unstable explicit step for the new tensor.
     pub fn update_mechanics(&mut self, state: &mut CoupledState) -> Result<IntervalReport> {
+        let solved = self.solver.solve(&mut self.transfer, state)?;
+        self.commit(state, solved)
+    }
+
+    /// Commits `solved`, the mechanics solve of `state` by [`MechanicsSolver::solve`]:
+    /// the solved displacement becomes the state's (after the first interval, the one it
+    /// replaces becomes `previous_displacement`), then the deformation, conduction
+    /// tensor and SAC conductance are refreshed from it (step 3 of `docs/coupling.md`).
+    fn commit(&mut self, state: &mut CoupledState, solved: Solved) -> Result<IntervalReport> {
         let start = Instant::now();
-        self.transfer
-            .restrict(state.tissue.v(), &mut self.v_coarse)?;
-        for (g, &v) in self.gamma.iter_mut().zip(&self.v_coarse) {
-            *g = self.activation.gamma(v);
-        }
-        let restricted = Instant::now();
-        self.mechanics.set_activation(&self.gamma)?;
-        self.mechanics.set_displacement(&state.displacement)?;
-        let newton = match &state.previous_displacement {
-            Some(previous) => self.mechanics.solve_extrapolated(previous)?,
-            None => self.mechanics.solve()?,
-        }
-        .clone();
         if state.intervals > 0 {
             // the displacement replaced is the equilibrium of the last interval
             let previous = state.previous_displacement.get_or_insert_with(Vec::new);
@@ -444,14 +443,13 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         }
         state
             .displacement
-            .copy_from_slice(self.mechanics.displacement());
-        let solved = Instant::now();
+            .copy_from_slice(self.solver.mechanics.displacement());
         self.refresh_deformation(&state.displacement)?;
         let (max_abs_j_minus_1, mean_abs_j_minus_1) = self.deformation.area_change();
-        self.timings.transfer += (restricted - start) + solved.elapsed();
-        self.timings.mechanics += solved - restricted;
+        self.timings.transfer += solved.restriction + start.elapsed();
+        self.timings.mechanics += solved.solve;
         Ok(IntervalReport {
-            newton,
+            newton: solved.newton,
             max_abs_j_minus_1,
             mean_abs_j_minus_1,
         })
@@ -535,6 +533,15 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
     /// As [`CoupledStepper::update_mechanics`], and [`Error::BlowUp`] from the electrics.
     pub fn advance_interval(&mut self, state: &mut CoupledState) -> Result<IntervalReport> {
         let report = self.update_mechanics(state)?;
+        self.step_electrics(state)?;
+        Ok(report)
+    }
+
+    /// The electrical steps of one interval (after its mechanics update).
+    ///
+    /// # Errors
+    /// [`Error::BlowUp`] from the electrics.
+    fn step_electrics(&mut self, state: &mut CoupledState) -> Result<()> {
         let start = Instant::now();
         let (tissue, sac, steps) = (
             &mut self.tissue,
@@ -546,7 +553,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         })?;
         self.timings.electrics += start.elapsed();
         state.intervals += 1;
-        Ok(report)
+        Ok(())
     }
 
     /// Advances until `state` has completed `intervals` mechanics intervals, calling
@@ -555,8 +562,21 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
     /// resumed from a state at which an observer stopped does not advance); returns
     /// whether it ended early.
     ///
+    /// The same states and samples as [`CoupledStepper::advance_interval`] followed by
+    /// the observers, interval after interval, bit for bit; but while the observers of
+    /// an interval run on the calling thread, the mechanics of the next interval
+    /// (restriction, `gamma(v)`, Newton) is solved from the same state as a rayon task
+    /// (in the current pool, the global one outside any), on the other core if there is
+    /// one. That solve writes only the stepper's scratch; it is committed to the state at
+    /// the start of the next interval, and discarded if the run ends first (an observer
+    /// wants to stop or fails). The observers need not be `Send`.
+    ///
     /// # Errors
-    /// The first error of a step or an observer.
+    /// The first error of a step or an observer: an observer's error is returned even if
+    /// the solve meanwhile failed too (the state is then that of the interval the
+    /// observer saw); a failed solve alone is returned at the start of the next
+    /// interval, after the stop check, as the sequential
+    /// [`CoupledStepper::update_mechanics`] would return it.
     pub fn run(
         &mut self,
         state: &mut CoupledState,
@@ -564,26 +584,106 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         observers: &mut [&mut dyn Observer],
     ) -> Result<bool> {
         let stop = |observers: &[&mut dyn Observer]| observers.iter().any(|o| o.wants_stop());
+        let mut next: Option<Result<Solved>> = None;
         while state.intervals < intervals {
             if stop(observers) {
                 return Ok(true);
             }
-            let report = self.advance_interval(state)?;
-            let start = Instant::now();
-            let sample = Sample {
-                state,
-                grid: self.tissue.grid(),
-                mechanics_grid: self.transfer.coarse(),
-                deformation: &self.deformation,
-                report: &report,
-                timings: &self.timings,
+            let report = match next.take() {
+                Some(solved) => self.commit(state, solved?)?,
+                None => self.update_mechanics(state)?,
             };
-            for observer in observers.iter_mut() {
-                observer.observe(&sample)?;
-            }
-            self.timings.analysis += start.elapsed();
+            self.step_electrics(state)?;
+            let solve_next = state.intervals < intervals;
+            next = self.observe_while_solving(state, &report, observers, solve_next)?;
         }
         Ok(false)
+    }
+
+    /// Hands the sample of the interval just done (`state`, `report`) to the
+    /// observers on the calling thread; meanwhile, if `solve_next`, solves the mechanics
+    /// of the next interval from `state` as a spawned rayon task, and returns its
+    /// result (uncommitted).
+    ///
+    /// # Errors
+    /// The first observer error.
+    fn observe_while_solving(
+        &mut self,
+        state: &CoupledState,
+        report: &IntervalReport,
+        observers: &mut [&mut dyn Observer],
+        solve_next: bool,
+    ) -> Result<Option<Result<Solved>>> {
+        let mechanics_grid = *self.transfer.coarse();
+        let sample = Sample {
+            state,
+            grid: self.tissue.grid(),
+            mechanics_grid: &mechanics_grid,
+            deformation: &self.deformation,
+            report,
+            timings: &self.timings,
+        };
+        let (solver, transfer) = (&mut self.solver, &mut self.transfer);
+        let mut next = None;
+        let (observed, analysis) = rayon::in_place_scope(|scope| {
+            if solve_next {
+                scope.spawn(|_| next = Some(solver.solve(transfer, state)));
+            }
+            let start = Instant::now();
+            let observed = observers.iter_mut().try_for_each(|o| o.observe(&sample));
+            (observed, start.elapsed())
+        });
+        self.timings.analysis += analysis;
+        observed.map(|()| next)
+    }
+}
+
+/// The part of a mechanics update that only reads the state: restriction of `v` to
+/// the mechanics grid, `gamma(v)` there, and the warm-started Newton solve (step 1–2
+/// of `docs/coupling.md`). It writes only its own scratch and solver, so
+/// [`CoupledStepper::run`] runs it concurrently with the observers of the previous
+/// interval.
+struct MechanicsSolver<E, A> {
+    mechanics: QuasiStatic<E>,
+    activation: A,
+    v_coarse: Vec<f64>,
+    gamma: Vec<f64>,
+}
+
+/// A mechanics solve not yet committed to the state: the Newton report and the wall
+/// time of the restriction (with `gamma(v)`) and of the solve.
+struct Solved {
+    newton: NewtonReport,
+    restriction: Duration,
+    solve: Duration,
+}
+
+impl<E: StrainEnergy, A: ActivationLaw> MechanicsSolver<E, A> {
+    /// Solves the mechanics for the potential of `state`, from its displacement
+    /// (extrapolated with its previous displacement, if any); the solution is then
+    /// `self.mechanics.displacement()`.
+    ///
+    /// # Errors
+    /// Mechanics errors ([`Error::NoConvergence`], [`Error::InvertedElement`], ...).
+    fn solve(&mut self, transfer: &mut Transfer, state: &CoupledState) -> Result<Solved> {
+        let start = Instant::now();
+        transfer.restrict(state.tissue.v(), &mut self.v_coarse)?;
+        for (g, &v) in self.gamma.iter_mut().zip(&self.v_coarse) {
+            *g = self.activation.gamma(v);
+        }
+        let restricted = Instant::now();
+        self.mechanics.set_activation(&self.gamma)?;
+        self.mechanics.set_displacement(&state.displacement)?;
+        let newton = match &state.previous_displacement {
+            Some(previous) => self.mechanics.solve_extrapolated(previous)?,
+            None => self.mechanics.solve()?,
+        }
+        .clone();
+        Ok(Solved {
+            newton,
+            restriction: restricted - start,
+            solve: restricted.elapsed(),
+        })
     }
 }
 
