@@ -6,7 +6,8 @@
 //! [`CoupledStepper::advance_interval`] is one mechanics interval: restrict `v`, solve the
 //! quasi-static mechanics (warm-started), prolongate `F`, refresh the conduction tensor
 //! `J F^-1 D F^-T` and the SAC conductance, then run the electrical steps of the interval.
-//! [`CoupledStepper::run`] repeats it and hands every sample to [`Observer`]s.
+//! [`CoupledStepper::run`] repeats it and hands every sample to [`Observer`]s, solving
+//! the next interval's mechanics meanwhile (bitwise the same results).
 //!
 //! The full state is [`CoupledState`] (time, `v`, ionic states, the last two
 //! displacements, intervals done): the mechanics solve is a deterministic function of
