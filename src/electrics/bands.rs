@@ -49,10 +49,10 @@ const SPINS_BEFORE_YIELD: u32 = 1 << 14;
 
 /// What a band computes: one step of its rows.
 pub(super) trait BandStep<T>: Sync {
-    /// Advances the rows `j0..j0 + rows` (`rows = v_new.len() / nx`) of step `step`
-    /// (0-based within the region), reading the old potential of the band and the rows
-    /// just outside it from `rows.old`; returns the first
-    /// out-of-bounds value, if any (after which the band's remaining rows are left).
+    /// Advances the rows `j0..` of the band (as many as `rows.v_new` holds) by step
+    /// `step` (0-based within the region), reading the old potential of the band and the
+    /// rows just outside it from `rows.old`; returns the first out-of-bounds value, if
+    /// any (the band's remaining rows are then left as they are).
     fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender>;
 }
 
@@ -122,7 +122,7 @@ pub(super) struct RegionBuffers<'a, T> {
     pub v: &'a mut [T],
     pub v_next: &'a mut [T],
     pub states: &'a mut [T],
-    /// At least `7 * nx` values per band.
+    /// At least [`ROWS_PER_BAND`] rows per band.
     pub rows: &'a mut [T],
 }
 
