@@ -12,16 +12,45 @@
 //!   deformation; also the refill of that operator (`update_from_nodal`), done once per
 //!   mechanics interval;
 //! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row, `f64` and `f32`.
+//!
+//! The ids ending in `-run50` time 50 steps in one `run` call at 200² (one parallel
+//! region for all of them, as the CLI and a coupled mechanics interval step them),
+//! throughput per cell-update; the others call one step at a time, so each pays the start
+//! of a region (the wake-up of a helper thread).
 
 use std::hint::black_box;
 
 use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
 use cardiomech::electrics::protocol::Prerun;
-use cardiomech::electrics::{NoSource, TissueStepper};
-use cardiomech::fd::TensorDiffusion;
+use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
+use cardiomech::fd::{DiffusionOperator, TensorDiffusion};
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
 use cardiomech::{Grid, Real};
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
+};
+
+/// Steps per call of the `-run50` benchmarks (a paper mechanics interval).
+const RUN_STEPS: usize = 50;
+
+/// Benchmarks `RUN_STEPS` steps of `stepper` with `source` in one `run` call, as id
+/// `{name}-run50`, then restores the group's per-step throughput.
+fn bench_run<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T>>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    stepper: &mut TissueStepper<M, D, T>,
+    state: &mut TissueState<T>,
+    source: &S,
+) {
+    let cells = stepper.grid().len();
+    group.throughput(Throughput::Elements((RUN_STEPS * cells) as u64));
+    group.bench_function(
+        BenchmarkId::new(format!("{name}-run50"), stepper.grid().nx()),
+        |b| b.iter(|| stepper.run(black_box(state), RUN_STEPS, source).unwrap()),
+    );
+    group.throughput(Throughput::Elements(cells as u64));
+}
 
 fn rigid_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("rigid_step");
@@ -48,10 +77,21 @@ fn rigid_step(c: &mut Criterion) {
                 group.bench_function(BenchmarkId::new("semi-implicit-f32", n), |b| {
                     b.iter(|| stepper.step_with(black_box(&mut state), &NoSource).unwrap())
                 });
+                let name = "semi-implicit-f32";
+                bench_run(&mut group, name, &mut stepper, &mut state, &NoSource);
             }
             group.bench_function(BenchmarkId::new(scheme.name(), n), |b| {
                 b.iter(|| stepper.step_with(black_box(&mut state), &NoSource).unwrap())
             });
+            if scheme == Scheme::SemiImplicit && n == 200 {
+                bench_run(
+                    &mut group,
+                    scheme.name(),
+                    &mut stepper,
+                    &mut state,
+                    &NoSource,
+                );
+            }
         }
     }
     group.finish();
@@ -118,6 +158,13 @@ fn tensor_step(c: &mut Criterion) {
     group.bench_function(BenchmarkId::new("semi-implicit+sac", n), |b| {
         b.iter(|| stepper.step_with(black_box(&mut state), &sac).unwrap())
     });
+    bench_run(
+        &mut group,
+        "semi-implicit+sac",
+        &mut stepper,
+        &mut state,
+        &sac,
+    );
     group.bench_function(BenchmarkId::new("update_from_nodal", n), |b| {
         b.iter(|| {
             stepper

@@ -24,10 +24,12 @@
 //!
 //! # Blow-up detection
 //!
-//! After the kernel has written a row (still in L1 cache) the stepper checks that every
-//! new value is within [`BLOW_UP_BOUND`] (a NaN fails the check), and returns
-//! [`Error::BlowUp`] with the time of the step and the node of the first offending value
-//! (smallest flat index, so the report is deterministic too).
+//! Each row's kernel call, [`IonicModel::step_bounded`], also says whether every new
+//! value is within [`BLOW_UP_BOUND`](crate::ionic::BLOW_UP_BOUND) (a NaN fails the
+//! check): the Aliev–Panfilov kernel checks in registers as it writes, other models by
+//! default check the row after their `step`, still in L1 cache. On failure the stepper
+//! returns [`Error::BlowUp`] with the time of the step and the node of the first
+//! offending value (smallest flat index, so the report is deterministic too).
 //!
 //! # Precision
 //!
@@ -43,7 +45,7 @@ use super::bands::{BandRows, BandStep, Offender, Outcome, Region, RegionBuffers,
 use crate::error::{ensure_counts, Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
-use crate::ionic::{is_blow_up, IonicModel, Scheme, BLOW_UP_BOUND};
+use crate::ionic::{is_blow_up, IonicModel, Scheme};
 use crate::real::Real;
 
 /// Fewest cells per rayon task (see the module docs).
@@ -494,7 +496,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
             let field = rows.old.around(r, nx);
             self.diffusion.apply_row(j, field, scratch);
             self.source.add_row(t, j, field.here, scratch);
-            self.model.step(
+            let bounded = self.model.step_bounded(
                 self.scheme,
                 self.dt_t,
                 field.here,
@@ -502,7 +504,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
                 s_row,
                 v_row_new,
             );
-            if !(all_bounded(v_row_new) && all_bounded(s_row)) {
+            if !bounded {
                 return self.locate(j, v_row_new, s_row);
             }
         }
@@ -526,18 +528,6 @@ impl<T: Real, M: IonicModel<T>, D: ?Sized, S: ?Sized> BandKernel<'_, T, M, D, S>
             value: value.widen(),
         })
     }
-}
-
-/// Whether every value satisfies `|x| <= BLOW_UP_BOUND` (false for NaN). Branch-free,
-/// autovectorised.
-#[multiversion::multiversion(targets(
-    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
-    "x86_64+avx2+fma",
-    "aarch64+neon"
-))]
-fn all_bounded<T: Real>(values: &[T]) -> bool {
-    let bound = T::narrow(BLOW_UP_BOUND);
-    values.iter().fold(true, |ok, x| ok & (x.abs() <= bound))
 }
 
 fn check_stability<T: Real, D: DiffusionOperator<T> + ?Sized>(

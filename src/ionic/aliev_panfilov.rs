@@ -82,7 +82,7 @@
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
-use super::{division_free, IonicModel, Scheme};
+use super::{division_free, IonicModel, Scheme, BLOW_UP_BOUND};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
 use crate::real::Real;
 
@@ -405,9 +405,10 @@ impl<T: Real> Coefficients<T> {
 }
 
 /// One cell update `(v, w, source) -> (v_new, w_new)` applied over a batch (`w`
-/// updated in place). Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch;
-/// `cell` is inlined into each version and the loop autovectorised (8 lanes per
-/// AVX-512 instruction in `f64`, 16 in `f32`).
+/// updated in place); returns whether every new value is within [`BLOW_UP_BOUND`] in
+/// magnitude (false for NaN), checked in registers. Compiled for AVX-512, AVX2+FMA and
+/// NEON with runtime dispatch; `cell` is inlined into each version and the loop
+/// autovectorised (8 lanes per AVX-512 instruction in `f64`, 16 in `f32`).
 #[multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
     "x86_64+avx2+fma",
@@ -419,10 +420,14 @@ fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     source: &[T],
     w: &mut [T],
     v_new: &mut [T],
-) {
+) -> bool {
+    let bound = T::narrow(BLOW_UP_BOUND);
+    let mut bounded = true;
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = cell(vc, *wc, s);
+        bounded &= (vn.abs() <= bound) & (wc.abs() <= bound);
     }
+    bounded
 }
 
 impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
@@ -471,6 +476,19 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
         states: &mut [T],
         v_new: &mut [T],
     ) {
+        self.step_bounded(scheme, dt, v, source, states, v_new);
+    }
+
+    /// The kernel checks the bound in registers as it goes.
+    fn step_bounded(
+        &self,
+        scheme: Scheme,
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
+    ) -> bool {
         let c = Coefficients::new(self, dt);
         match scheme {
             Scheme::SemiImplicit => {
@@ -512,6 +530,36 @@ mod tests {
                     assert!((v1 - v2).abs() <= 4e-16 * v2.abs().max(1e-3), "{v} {w} {s}");
                     assert!((w1 - w2).abs() <= 1e-15 * w2.abs().max(1e-3), "{v} {w} {s}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn fused_bound_check_agrees_with_checking_the_outputs() {
+        let m = AlievPanfilov::default();
+        let n = 37; // a partial last vector in every lane width
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.07) % 1.1).collect();
+        for (bad, value) in [
+            (None, 0.0),
+            (Some(0), 1e7),
+            (Some(36), 1e7),
+            (Some(17), f64::NAN),
+        ] {
+            let mut source = vec![0.1; n];
+            if let Some(i) = bad {
+                source[i] = value;
+            }
+            for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
+                let (mut w1, mut v1) = (vec![0.2; n], vec![0.0; n]);
+                let (mut w2, mut v2) = (w1.clone(), v1.clone());
+                let fused = m.step_bounded(scheme, 0.02, &v, &source, &mut w1, &mut v1);
+                m.step(scheme, 0.02, &v, &source, &mut w2, &mut v2);
+                let checked = crate::ionic::all_bounded(&v2) && crate::ionic::all_bounded(&w2);
+                assert_eq!(fused, checked, "{scheme:?}, bad cell {bad:?}");
+                assert_eq!(fused, bad.is_none(), "{scheme:?}, bad cell {bad:?}");
+                // same outputs (NaN compared as bits)
+                let bits = |x: &[f64]| x.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+                assert_eq!((bits(&v1), bits(&w1)), (bits(&v2), bits(&w2)));
             }
         }
     }

@@ -142,6 +142,36 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
         debug_assert!(self.supports(scheme));
         explicit_euler_step(self, dt, v, source, states, v_new);
     }
+
+    /// [`IonicModel::step`], and whether every new `v` and state is within
+    /// [`BLOW_UP_BOUND`] in magnitude (false for NaN): the tissue stepper's blow-up
+    /// check. The default runs `step` and then checks the outputs; models with a batched
+    /// kernel fuse the check into it, saving a pass over the row.
+    #[allow(clippy::too_many_arguments)]
+    fn step_bounded(
+        &self,
+        scheme: Scheme,
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
+    ) -> bool {
+        self.step(scheme, dt, v, source, states, v_new);
+        all_bounded(v_new) && all_bounded(states)
+    }
+}
+
+/// Whether every value satisfies `|x| <= BLOW_UP_BOUND` (false for NaN). Branch-free,
+/// autovectorised.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+pub fn all_bounded<T: Real>(values: &[T]) -> bool {
+    let bound = T::narrow(BLOW_UP_BOUND);
+    values.iter().fold(true, |ok, x| ok & (x.abs() <= bound))
 }
 
 /// Forward Euler for any model, through its [`IonicModel::rates`]:
