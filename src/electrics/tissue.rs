@@ -48,7 +48,7 @@ use crate::grid::Grid;
 use crate::ionic::{is_blow_up, IonicModel, Scheme};
 use crate::real::Real;
 
-/// Fewest cells per rayon task (see the module docs).
+/// Fewest cells per band (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
 
 /// Bands per rayon thread (see the module docs): more than one, so that a thread done

@@ -147,7 +147,6 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
     /// [`BLOW_UP_BOUND`] in magnitude (false for NaN): the tissue stepper's blow-up
     /// check. The default runs `step` and then checks the outputs; models with a batched
     /// kernel fuse the check into it, saving a pass over the row.
-    #[allow(clippy::too_many_arguments)]
     fn step_bounded(
         &self,
         scheme: Scheme,
