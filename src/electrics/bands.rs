@@ -232,8 +232,15 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         buffers: RegionBuffers<'a, T>,
     ) -> Self {
         let band = band_rows * nx;
-        let mut bands = Vec::new();
-        let mut edges = Vec::new();
+        let n_bands = buffers.v.len().div_ceil(band);
+        // an internal invariant (the stepper sizes `rows` for its most bands): with fewer
+        // scratch rows, the zip below would silently leave bands out
+        assert!(
+            buffers.rows.len() >= n_bands * ROWS_PER_BAND * nx,
+            "region scratch too small for {n_bands} bands"
+        );
+        let mut bands = Vec::with_capacity(n_bands);
+        let mut edges = Vec::with_capacity(2 * n_bands);
         let scratch_rows = buffers.rows.chunks_exact_mut(ROWS_PER_BAND * nx);
         for (b, (((cur, next), states), rows)) in buffers
             .v
