@@ -82,7 +82,7 @@
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
-use super::{division_free, IonicModel, Scheme, BLOW_UP_BOUND};
+use super::{division_free, is_bounded, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
 use crate::real::Real;
 
@@ -405,10 +405,10 @@ impl<T: Real> Coefficients<T> {
 }
 
 /// One cell update `(v, w, source) -> (v_new, w_new)` applied over a batch (`w`
-/// updated in place); returns whether every new value is within [`BLOW_UP_BOUND`] in
-/// magnitude (false for NaN), checked in registers. Compiled for AVX-512, AVX2+FMA and
-/// NEON with runtime dispatch; `cell` is inlined into each version and the loop
-/// autovectorised (8 lanes per AVX-512 instruction in `f64`, 16 in `f32`).
+/// updated in place); returns whether every new value [`is_bounded`], checked in
+/// registers. Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch; `cell` is
+/// inlined into each version and the loop autovectorised (8 lanes per AVX-512
+/// instruction in `f64`, 16 in `f32`).
 #[multiversion(targets(
     "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
     "x86_64+avx2+fma",
@@ -421,11 +421,10 @@ fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     w: &mut [T],
     v_new: &mut [T],
 ) -> bool {
-    let bound = T::narrow(BLOW_UP_BOUND);
     let mut bounded = true;
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = cell(vc, *wc, s);
-        bounded &= (vn.abs() <= bound) & (wc.abs() <= bound);
+        bounded &= is_bounded(*vn) & is_bounded(*wc);
     }
     bounded
 }

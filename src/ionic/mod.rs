@@ -46,10 +46,17 @@ pub use aliev_panfilov::AlievPanfilov;
 /// integration diverged. Steppers report it as [`Error::BlowUp`].
 pub const BLOW_UP_BOUND: f64 = 1e3;
 
-/// Whether `x` is NaN or beyond [`BLOW_UP_BOUND`] in magnitude.
+/// Whether `|x| <= BLOW_UP_BOUND` (false for NaN): the one definition of the blow-up
+/// bound, branch-free so that it vectorises inside the kernels.
+#[inline(always)]
+pub fn is_bounded<T: Real>(x: T) -> bool {
+    x.abs() <= T::narrow(BLOW_UP_BOUND)
+}
+
+/// Whether `x` is NaN or beyond [`BLOW_UP_BOUND`] in magnitude (not [`is_bounded`]).
 #[inline]
 pub fn is_blow_up<T: Real>(x: T) -> bool {
-    x.is_nan() || x.abs() > T::narrow(BLOW_UP_BOUND)
+    !is_bounded(x)
 }
 
 /// Time-integration scheme for the reaction step.
@@ -169,8 +176,7 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
     "aarch64+neon"
 ))]
 pub fn all_bounded<T: Real>(values: &[T]) -> bool {
-    let bound = T::narrow(BLOW_UP_BOUND);
-    values.iter().fold(true, |ok, x| ok & (x.abs() <= bound))
+    values.iter().fold(true, |ok, &x| ok & is_bounded(x))
 }
 
 /// Forward Euler for any model, through its [`IonicModel::rates`]:
