@@ -30,8 +30,7 @@ fn diffusion(c: &mut Criterion) {
     transfer
         .prolong_displacement(&ux, &uy, &fibres, &mut def)
         .unwrap();
-    let mut cond =
-        DeformedConduction::try_new(grid, Conductivity::default(), fibres.clone()).unwrap();
+    let cond = DeformedConduction::try_new(grid, Conductivity::default(), fibres.clone()).unwrap();
     let mut tensor = cond.operator(&def).unwrap();
 
     let mut g = c.benchmark_group("diffusion 200x200");

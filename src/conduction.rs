@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::constitutive::{Mat2, Vec2};
 use crate::error::{ensure_positive, Error, Result};
-use crate::fd::{SymmetricTensor, TensorDiffusion};
+use crate::fd::{SymmetricTensor, TensorDiffusion, TensorRowMut};
 use crate::grid::Grid;
 use crate::real::Real;
 use crate::transfer::Deformation;
@@ -77,6 +77,7 @@ impl Conductivity {
     }
 
     /// The spatial conductivity `D` at deformation `f` with reference fibre `n` (unit).
+    #[inline]
     pub fn spatial(&self, f: &Mat2, n: &Vec2) -> SymmetricTensor {
         match *self {
             Conductivity::Fixed { dxx, dyy } => SymmetricTensor::diagonal(dxx, dyy),
@@ -94,12 +95,14 @@ impl Conductivity {
 
     /// The reference-configuration tensor `K = J F^-1 D F^-T = adj(F) D adj(F)^T / J`
     /// (paper eq. (29)) for `J = det F > 0`.
+    #[inline]
     pub fn pulled_back(&self, f: &Mat2, n: &Vec2) -> SymmetricTensor {
         pull_back(f, &self.spatial(f, n))
     }
 }
 
 /// `adj(F) D adj(F)^T / det F` for a symmetric `D`.
+#[inline(always)]
 fn pull_back(f: &Mat2, d: &SymmetricTensor) -> SymmetricTensor {
     let jac = f.determinant();
     // rows of adj(F) = J F^-1 = [[F22, -F12], [-F21, F11]]
@@ -115,15 +118,13 @@ fn pull_back(f: &Mat2, d: &SymmetricTensor) -> SymmetricTensor {
 }
 
 /// Fills a [`TensorDiffusion`] with `K = J F^-1 D F^-T` from a nodal [`Deformation`]
-/// (plan once: owns the nodal scratch; [`DeformedConduction::fill`] does not allocate).
+/// (plan once; [`DeformedConduction::fill`] does not allocate: the nodal `K` is computed
+/// row by row as the refill asks for it, never stored whole).
 #[derive(Clone, Debug)]
 pub struct DeformedConduction {
     grid: Grid,
     conductivity: Conductivity,
     fibres: FibreField,
-    kxx: Vec<f64>,
-    kyy: Vec<f64>,
-    kxy: Vec<f64>,
 }
 
 impl DeformedConduction {
@@ -139,9 +140,6 @@ impl DeformedConduction {
             grid,
             conductivity,
             fibres,
-            kxx: grid.zeros(),
-            kyy: grid.zeros(),
-            kxy: grid.zeros(),
         })
     }
 
@@ -159,7 +157,7 @@ impl DeformedConduction {
     ///
     /// # Errors
     /// None in practice (the conductivity was validated); kept for a uniform API.
-    pub fn rigid_operator(&mut self) -> Result<TensorDiffusion> {
+    pub fn rigid_operator(&self) -> Result<TensorDiffusion> {
         self.operator(&Deformation::identity(self.grid))
     }
 
@@ -168,9 +166,9 @@ impl DeformedConduction {
     ///
     /// # Errors
     /// As [`DeformedConduction::fill`].
-    pub fn operator(&mut self, deformation: &Deformation) -> Result<TensorDiffusion> {
-        self.nodal_tensors(deformation)?;
-        TensorDiffusion::from_nodal(self.grid, &self.kxx, &self.kyy, &self.kxy)
+    pub fn operator(&self, deformation: &Deformation) -> Result<TensorDiffusion> {
+        self.check_deformation(deformation)?;
+        TensorDiffusion::from_nodal_rows(self.grid, |j, row| nodal_row(self, deformation, j, row))
     }
 
     /// Refills `op` (weights in any precision `T`) in place with the pulled-back tensor
@@ -178,16 +176,17 @@ impl DeformedConduction {
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] if `deformation` or `op` is on another grid;
-    /// [`Error::InvalidParameter`] if `J <= 0` or `F` is not finite at some node.
+    /// [`Error::InvalidParameter`] if `J <= 0` or `J` is not finite at some node (the
+    /// first such node, smallest flat index).
     pub fn fill<T: Real>(
-        &mut self,
+        &self,
         deformation: &Deformation,
         op: &mut TensorDiffusion<T>,
     ) -> Result<()> {
         use crate::fd::DiffusionOperator;
         self.check_same_grid("diffusion operator", DiffusionOperator::<T>::grid(op))?;
-        self.nodal_tensors(deformation)?;
-        op.update_from_nodal(&self.kxx, &self.kyy, &self.kxy)
+        self.check_deformation(deformation)?;
+        op.update_from_nodal_rows(|j, row| nodal_row(self, deformation, j, row))
     }
 
     fn check_same_grid(&self, what: &'static str, grid: &Grid) -> Result<()> {
@@ -202,67 +201,87 @@ impl DeformedConduction {
         }
     }
 
-    /// Writes the nodal `K` into the scratch arrays, rows in parallel, each row also
-    /// checking `J > 0` (the first offending node, smallest flat index, is reported).
-    fn nodal_tensors(&mut self, deformation: &Deformation) -> Result<()> {
+    /// Checks that `deformation` is on the grid and `J > 0` (finite) at every node: the
+    /// first offending node (smallest flat index) is reported, blocks scanned in
+    /// parallel without branches.
+    fn check_deformation(&self, deformation: &Deformation) -> Result<()> {
         self.check_same_grid("deformation", deformation.grid())?;
-        let nx = self.grid.nx();
-        let (conductivity, fibres) = (&self.conductivity, &self.fibres);
         let jacobian = deformation.jacobian();
-        let bad = self
-            .kxx
-            .par_chunks_mut(nx)
-            .zip(self.kyy.par_chunks_mut(nx))
-            .zip(self.kxy.par_chunks_mut(nx))
-            .enumerate()
-            .filter_map(|(j, ((kxx, kyy), kxy))| {
-                let row = j * nx..(j + 1) * nx;
-                let mut store =
-                    |i: usize, k: SymmetricTensor| (kxx[i], kyy[i], kxy[i]) = (k.xx, k.yy, k.xy);
-                match conductivity {
-                    // D does not depend on F: one tensor for the row, no fibre lookups
-                    Conductivity::Fixed { dxx, dyy } => {
-                        let d = SymmetricTensor::diagonal(*dxx, *dyy);
-                        for_each_node(deformation, row.clone(), |i, f| store(i, pull_back(f, &d)));
-                    }
-                    Conductivity::FibreAligned { .. } => {
-                        for_each_node(deformation, row.clone(), |i, f| {
-                            store(i, conductivity.pulled_back(f, &fibres.at(row.start + i)));
-                        });
-                    }
-                }
-                row.into_iter()
-                    .find(|&idx| !(jacobian[idx] > 0.0 && jacobian[idx].is_finite()))
-            })
-            .min();
-        match bad {
-            None => Ok(()),
-            Some(idx) => Err(Error::InvalidParameter {
-                name: "J = det F (prolonged deformation)",
-                value: jacobian[idx],
-                reason: "must be finite and > 0 at every electrical node",
-            }),
+        let invalid = |j: f64| !((j > 0.0) & j.is_finite());
+        const BLOCK: usize = 4096;
+        let Some(block) = jacobian
+            .par_chunks(BLOCK)
+            .position_first(|c| c.iter().fold(false, |bad, &j| bad | invalid(j)))
+        else {
+            return Ok(());
+        };
+        let idx = (block * BLOCK..jacobian.len())
+            .find(|&idx| invalid(jacobian[idx]))
+            .expect("the block holds an invalid J");
+        Err(Error::InvalidParameter {
+            name: "J = det F (prolonged deformation)",
+            value: jacobian[idx],
+            reason: "must be finite and > 0 at every electrical node",
+        })
+    }
+}
+
+/// Writes the nodal `K` of row `j` of `deformation` under `conduction` into `out`.
+/// Compiled for AVX-512, AVX2 and NEON with runtime dispatch (no operation is fused, so
+/// every build gives the same bits).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn nodal_row<'a>(
+    conduction: &DeformedConduction,
+    deformation: &Deformation,
+    j: usize,
+    out: TensorRowMut<'a>,
+) {
+    let nx = conduction.grid.nx();
+    let row = j * nx..(j + 1) * nx;
+    match conduction.conductivity {
+        // D does not depend on F: one tensor for the row, no fibre lookups
+        Conductivity::Fixed { dxx, dyy } => {
+            let d = SymmetricTensor::diagonal(dxx, dyy);
+            for_each_node(deformation, row, out, |_, f| pull_back(f, &d));
+        }
+        Conductivity::FibreAligned { .. } => {
+            let start = row.start;
+            for_each_node(deformation, row, out, |i, f| {
+                conduction
+                    .conductivity
+                    .pulled_back(f, &conduction.fibres.at(start + i))
+            });
         }
     }
 }
 
-/// Calls `visit(i, F)` for the nodes `row` (a range of flat indices) of `deformation`,
-/// `i` counted from the start of the range, reading the four components of `F` as
-/// slices (no per-node bounds checks).
+/// Writes `k(i, F)` into `out` for the nodes `row` (a range of flat indices) of
+/// `deformation`, `i` counted from the start of the range, on zipped slices (no
+/// per-node bounds checks).
 #[inline(always)]
 fn for_each_node(
     deformation: &Deformation,
     row: std::ops::Range<usize>,
-    mut visit: impl FnMut(usize, &Mat2),
+    out: TensorRowMut<'_>,
+    k: impl Fn(usize, &Mat2) -> SymmetricTensor,
 ) {
     let component = |r, c| &deformation.component(r, c)[row.clone()];
-    let (f11, f12, f21, f22) = (
-        component(0, 0),
-        component(0, 1),
-        component(1, 0),
-        component(1, 1),
-    );
-    for (i, (((&a, &b), &c), &d)) in f11.iter().zip(f12).zip(f21).zip(f22).enumerate() {
-        visit(i, &Mat2::new(a, b, c, d));
+    let f = component(0, 0)
+        .iter()
+        .zip(component(0, 1))
+        .zip(component(1, 0))
+        .zip(component(1, 1));
+    let out = out
+        .xx
+        .iter_mut()
+        .zip(out.yy.iter_mut())
+        .zip(out.xy.iter_mut());
+    for (i, ((((&a, &b), &c), &d), ((xx, yy), xy))) in f.zip(out).enumerate() {
+        let t = k(i, &Mat2::new(a, b, c, d));
+        (*xx, *yy, *xy) = (t.xx, t.yy, t.xy);
     }
 }

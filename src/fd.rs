@@ -18,11 +18,14 @@
 
 use std::marker::PhantomData;
 
-use rayon::prelude::*;
-
 use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 use crate::real::Real;
+
+mod refill;
+
+pub use refill::TensorRowMut;
+use refill::{BlockScratch, EdgeWeights};
 
 /// A linear operator `v -> Div(K Grad v)` on a periodic grid, applied one row at a time
 /// so that a stepper can fuse it with the reaction update and parallelise over rows, on
@@ -338,9 +341,10 @@ impl SymmetricTensor {
 /// # Storage and cost
 ///
 /// Three arrays of edge weights (X faces, Y faces, corners), refilled in place by
-/// [`TensorDiffusion::update_from_nodal`] / [`TensorDiffusion::update_from_corners`]
-/// without allocation, in a few passes over whole rows (corner tensors into a scratch
-/// copy, validation, face averages, Gershgorin bound). [`DiffusionOperator::apply_row`]
+/// [`TensorDiffusion::update_from_nodal`], [`TensorDiffusion::update_from_nodal_rows`] /
+/// [`TensorDiffusion::update_from_corners`] without allocation, in one pass over blocks
+/// of rows (corner tensors, validation, face averages and Gershgorin bound row by row,
+/// into a spare set of weights swapped in on success). [`DiffusionOperator::apply_row`]
 /// reads three field rows and five weight rows and is branch-free in the interior of the
 /// row.
 ///
@@ -355,72 +359,22 @@ impl SymmetricTensor {
 #[derive(Clone, Debug)]
 pub struct TensorDiffusion<T: Real = f64> {
     grid: Grid,
-    /// `Kxx` at the X face `(i + 1/2, j)` over `h^2`, at index `(i, j)`.
-    x_face: Vec<T>,
-    /// `Kyy` at the Y face `(i, j + 1/2)` over `h^2`, at index `(i, j)`.
-    y_face: Vec<T>,
-    /// `Kxy` at the corner `(i + 1/2, j + 1/2)` over `2 h^2`, at index `(i, j)`.
-    corner: Vec<T>,
+    /// The edge weights the operator applies.
+    weights: EdgeWeights<T>,
     /// Gershgorin bound of the spectral radius.
     radius: f64,
-    /// Scratch of a refill: the corner tensors being validated. Not part of the
-    /// operator's value (ignored by `PartialEq`).
-    corners: CornerTensors,
+    /// Scratch of a refill, not part of the operator's value (ignored by `PartialEq`):
+    /// the weights being refilled (swapped in on success, so that a failed refill
+    /// leaves the operator unchanged) and the row scratch of each block.
+    spare: EdgeWeights<T>,
+    blocks: Vec<BlockScratch<T>>,
 }
 
 /// Two operators are equal if they act identically: same grid, weights and bound.
 impl<T: Real> PartialEq for TensorDiffusion<T> {
     fn eq(&self, other: &Self) -> bool {
-        self.grid == other.grid
-            && self.x_face == other.x_face
-            && self.y_face == other.y_face
-            && self.corner == other.corner
-            && self.radius == other.radius
+        self.grid == other.grid && self.weights == other.weights && self.radius == other.radius
     }
-}
-
-/// Corner tensors `K(i + 1/2, j + 1/2)` at the flat index of node `(i, j)`.
-#[derive(Clone, Debug)]
-struct CornerTensors {
-    xx: Vec<f64>,
-    yy: Vec<f64>,
-    xy: Vec<f64>,
-}
-
-impl CornerTensors {
-    /// The tensor of corner `n`.
-    fn at(&self, n: usize) -> SymmetricTensor {
-        SymmetricTensor {
-            xx: self.xx[n],
-            yy: self.yy[n],
-            xy: self.xy[n],
-        }
-    }
-
-    /// The first corner (smallest flat index) that is not finite and PSD: blocks of
-    /// [`CornerTensors::BLOCK`] corners checked in parallel without branches, the first
-    /// failing block searched.
-    fn first_invalid(&self) -> Option<usize> {
-        let block = Self::BLOCK;
-        let failing = self
-            .xx
-            .par_chunks(block)
-            .zip(self.yy.par_chunks(block))
-            .zip(self.xy.par_chunks(block))
-            .position_first(|((xx, yy), xy)| {
-                !xx.iter()
-                    .zip(yy)
-                    .zip(xy)
-                    .fold(true, |valid, ((&xx, &yy), &xy)| {
-                        valid & SymmetricTensor { xx, yy, xy }.is_finite_psd()
-                    })
-            })?;
-        let start = failing * block;
-        (start..self.xx.len()).find(|&n| !self.at(n).is_finite_psd())
-    }
-
-    /// Corners per block of [`CornerTensors::first_invalid`].
-    const BLOCK: usize = 4096;
 }
 
 impl TensorDiffusion {
@@ -447,33 +401,41 @@ impl TensorDiffusion {
         Ok(op)
     }
 
+    /// The operator for nodal values of `K` computed row by row by `nodal(j, row)`
+    /// (see [`TensorDiffusion::update_from_nodal_rows`]).
+    ///
+    /// # Errors
+    /// As [`TensorDiffusion::from_corners`], for the corner means.
+    pub fn from_nodal_rows(
+        grid: Grid,
+        nodal: impl Fn(usize, TensorRowMut<'_>) + Sync,
+    ) -> Result<Self> {
+        let mut op = Self::zero(grid);
+        op.update_from_nodal_rows(nodal)?;
+        Ok(op)
+    }
+
     /// The operator for a tensor `k` constant in space.
     ///
     /// # Errors
     /// [`Error::NotPositiveSemiDefinite`] if `k` is not finite and PSD.
     pub fn uniform(grid: Grid, k: SymmetricTensor) -> Result<Self> {
         let mut op = Self::zero(grid);
-        op.corners.xx.fill(k.xx);
-        op.corners.yy.fill(k.yy);
-        op.corners.xy.fill(k.xy);
-        op.refill()?;
+        op.refill(&refill::UniformCorners(k))?;
         Ok(op)
     }
 
     /// The same operator with its weights rounded to `U` (the Gershgorin bound is that
     /// of the rounded weights).
     pub fn to_precision<U: Real>(&self) -> TensorDiffusion<U> {
-        let round = |w: &[f64]| w.iter().map(|&x| U::narrow(x)).collect();
-        let mut op = TensorDiffusion {
+        let weights = self.weights.to_precision();
+        TensorDiffusion {
             grid: self.grid,
-            x_face: round(&self.x_face),
-            y_face: round(&self.y_face),
-            corner: round(&self.corner),
-            radius: 0.0,
-            corners: self.corners.clone(),
-        };
-        op.radius = op.gershgorin();
-        op
+            radius: weights.gershgorin(&self.grid),
+            weights,
+            spare: EdgeWeights::zeros(&self.grid),
+            blocks: BlockScratch::for_grid(&self.grid),
+        }
     }
 }
 
@@ -485,10 +447,7 @@ impl<T: Real> TensorDiffusion<T> {
     /// As [`TensorDiffusion::from_corners`].
     pub fn update_from_corners(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
         self.check_lengths(kxx, kyy, kxy)?;
-        self.corners.xx.copy_from_slice(kxx);
-        self.corners.yy.copy_from_slice(kyy);
-        self.corners.xy.copy_from_slice(kxy);
-        self.refill()
+        self.refill(&refill::GivenCorners([kxx, kyy, kxy]))
     }
 
     /// Refills the operator in place from nodal values (no allocation); a corner takes
@@ -498,23 +457,38 @@ impl<T: Real> TensorDiffusion<T> {
     /// As [`TensorDiffusion::from_nodal`].
     pub fn update_from_nodal(&mut self, kxx: &[f64], kyy: &[f64], kxy: &[f64]) -> Result<()> {
         self.check_lengths(kxx, kyy, kxy)?;
-        corner_means(&self.grid, [kxx, kyy, kxy], &mut self.corners);
-        self.refill()
+        let nx = self.grid.nx();
+        self.update_from_nodal_rows(|j, out| {
+            for (o, field) in [out.xx, out.yy, out.xy].into_iter().zip([kxx, kyy, kxy]) {
+                o.copy_from_slice(&field[j * nx..(j + 1) * nx]);
+            }
+        })
+    }
+
+    /// Refills the operator in place from nodal values of `K` that `nodal(j, row)`
+    /// writes for row `j` into `row` (no allocation; a corner takes the mean of its four
+    /// nodes). The rows are asked for in blocks, in parallel: `nodal` is called about
+    /// once per row (12 % more at 200 rows), so the nodal field never needs to be
+    /// stored whole, and must give the same row whenever called. On error the operator
+    /// is left unchanged.
+    ///
+    /// # Errors
+    /// [`Error::NotPositiveSemiDefinite`] if a corner mean is not finite and PSD.
+    pub fn update_from_nodal_rows(
+        &mut self,
+        nodal: impl Fn(usize, TensorRowMut<'_>) + Sync,
+    ) -> Result<()> {
+        self.refill(&refill::NodalMeans(nodal))
     }
 
     /// An operator with all weights zero (to be refilled).
     fn zero(grid: Grid) -> Self {
         Self {
             grid,
-            x_face: vec![T::zero(); grid.len()],
-            y_face: vec![T::zero(); grid.len()],
-            corner: vec![T::zero(); grid.len()],
+            weights: EdgeWeights::zeros(&grid),
             radius: 0.0,
-            corners: CornerTensors {
-                xx: grid.zeros(),
-                yy: grid.zeros(),
-                xy: grid.zeros(),
-            },
+            spare: EdgeWeights::zeros(&grid),
+            blocks: BlockScratch::for_grid(&grid),
         }
     }
 
@@ -524,103 +498,25 @@ impl<T: Real> TensorDiffusion<T> {
         self.grid.check_len("diffusion tensor Kxy", kxy)
     }
 
-    /// Validates the corner tensors of the scratch, then overwrites the weights: a face
-    /// takes the mean of the corners at its ends, rows in parallel.
-    fn refill(&mut self) -> Result<()> {
-        if let Some(index) = self.corners.first_invalid() {
-            let k = self.corners.at(index);
-            return Err(Error::NotPositiveSemiDefinite {
+    /// Refills the spare weights from the corner tensors of `source` (validated; a face
+    /// takes the mean of the corners at its ends) and swaps them in, with their
+    /// Gershgorin bound; see [`refill`].
+    fn refill(&mut self, source: &impl refill::CornerRows) -> Result<()> {
+        match refill::refill(&self.grid, source, &mut self.blocks, &mut self.spare) {
+            Ok(radius) => {
+                std::mem::swap(&mut self.weights, &mut self.spare);
+                self.radius = radius;
+                Ok(())
+            }
+            Err((index, k)) => Err(Error::NotPositiveSemiDefinite {
                 what: "diffusion tensor (corner value)",
                 index,
                 xx: k.xx,
                 yy: k.yy,
                 xy: k.xy,
-            });
+            }),
         }
-        let g = self.grid;
-        let nx = g.nx();
-        let scale = 0.5 / g.cell_area();
-        let c = &self.corners;
-        self.x_face
-            .par_chunks_mut(nx)
-            .zip(self.y_face.par_chunks_mut(nx))
-            .zip(self.corner.par_chunks_mut(nx))
-            .enumerate()
-            .for_each(|(j, ((x_face, y_face), corner))| {
-                let jm = g.neighbours_y(j).0;
-                let (xx, xx_below) = (row(&c.xx, j, nx), row(&c.xx, jm, nx));
-                for ((w, here), below) in x_face.iter_mut().zip(xx).zip(xx_below) {
-                    *w = T::narrow((here + below) * scale);
-                }
-                let yy = row(&c.yy, j, nx);
-                y_face[0] = T::narrow((yy[0] + yy[nx - 1]) * scale);
-                for ((w, here), west) in y_face[1..].iter_mut().zip(&yy[1..]).zip(yy) {
-                    *w = T::narrow((here + west) * scale);
-                }
-                for (w, xy) in corner.iter_mut().zip(row(&c.xy, j, nx)) {
-                    *w = T::narrow(xy * scale);
-                }
-            });
-        self.radius = self.gershgorin();
-        Ok(())
     }
-
-    /// `max_n (|L_nn| + sum_m |L_nm|)`, with the edge weights of each node in the order
-    /// of [`stencil`] (E, W, N, S, NE, SW, NW, SE), summed in `f64`; rows in parallel (a
-    /// maximum: the same value in any order).
-    fn gershgorin(&self) -> f64 {
-        let g = &self.grid;
-        let nx = g.nx();
-        let row_radius = |j: usize| {
-            let jm = g.neighbours_y(j).0;
-            let (xf, yf) = (row(&self.x_face, j, nx), row(&self.y_face, j, nx));
-            let (cr, cr_s) = (row(&self.corner, j, nx), row(&self.corner, jm, nx));
-            let yf_s = row(&self.y_face, jm, nx);
-            (0..nx).fold(0.0_f64, |radius, i| {
-                let im = g.neighbours_x(i).0;
-                let w = [
-                    xf[i], xf[im], yf[i], yf_s[i], cr[i], cr_s[im], -cr[im], -cr_s[i],
-                ]
-                .map(T::widen);
-                let diagonal: f64 = w.iter().sum();
-                let off: f64 = w.iter().map(|x| x.abs()).sum();
-                radius.max(diagonal.abs() + off)
-            })
-        };
-        (0..g.ny())
-            .into_par_iter()
-            .map(row_radius)
-            .reduce(|| 0.0, f64::max)
-    }
-}
-
-/// Row `j` of a field on a grid of `nx` columns.
-fn row<T>(f: &[T], j: usize, nx: usize) -> &[T] {
-    &f[j * nx..(j + 1) * nx]
-}
-
-/// Corner means of the nodal fields `[Kxx, Kyy, Kxy]` into `corners`: corner
-/// `(i + 1/2, j + 1/2)` (at the index of node `(i, j)`) is the mean of nodes `(i, j),
-/// (i + 1, j), (i, j + 1), (i + 1, j + 1)`, periodic, rows in parallel.
-fn corner_means(grid: &Grid, nodal: [&[f64]; 3], corners: &mut CornerTensors) {
-    let nx = grid.nx();
-    corners
-        .xx
-        .par_chunks_exact_mut(nx)
-        .zip(corners.yy.par_chunks_exact_mut(nx))
-        .zip(corners.xy.par_chunks_exact_mut(nx))
-        .enumerate()
-        .for_each(|(j, ((xx, yy), xy))| {
-            let jp = grid.neighbours_y(j).1;
-            for (field, out) in nodal.iter().zip([xx, yy, xy]) {
-                let (here, above) = (row(field, j, nx), row(field, jp, nx));
-                let mean = |i: usize, ip: usize| 0.25 * (here[i] + here[ip] + above[i] + above[ip]);
-                out[nx - 1] = mean(nx - 1, 0);
-                for (i, o) in out[..nx - 1].iter_mut().enumerate() {
-                    *o = mean(i, i + 1);
-                }
-            }
-        });
 }
 
 /// `sum_e w_e (v_e - c)` over the 8 edges of a node (E, W, N, S, NE, SW, NW, SE).
@@ -641,15 +537,16 @@ impl<T: Real> DiffusionOperator<T> for TensorDiffusion<T> {
     fn apply_row(&self, j: usize, field: StencilRows<'_, T>, out: &mut [T]) {
         let nx = self.grid.nx();
         let jm = self.grid.neighbours_y(j).0;
+        let w = &self.weights;
         let rows = Rows {
             below: field.below,
             here: field.here,
             above: field.above,
-            x_face: &self.x_face[j * nx..(j + 1) * nx],
-            y_face: &self.y_face[j * nx..(j + 1) * nx],
-            y_face_below: &self.y_face[jm * nx..(jm + 1) * nx],
-            corner: &self.corner[j * nx..(j + 1) * nx],
-            corner_below: &self.corner[jm * nx..(jm + 1) * nx],
+            x_face: &w.x_face[j * nx..(j + 1) * nx],
+            y_face: &w.y_face[j * nx..(j + 1) * nx],
+            y_face_below: &w.y_face[jm * nx..(jm + 1) * nx],
+            corner: &w.corner[j * nx..(j + 1) * nx],
+            corner_below: &w.corner[jm * nx..(jm + 1) * nx],
         };
         tensor_row(&rows, &mut out[..nx]);
     }

@@ -24,6 +24,15 @@ enum Directions {
     Nodal(Vec<Vec2>),
 }
 
+/// The fibre directions along a range of nodes ([`FibreField::row`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum FibreRow<'a> {
+    /// The same direction everywhere.
+    Uniform(Vec2),
+    /// One direction per node.
+    Nodal(&'a [Vec2]),
+}
+
 impl Default for FibreField {
     /// Uniform fibres along X, `n = (1, 0)` (the paper).
     fn default() -> Self {
@@ -98,6 +107,14 @@ impl FibreField {
         match &self.directions {
             Directions::Uniform(n) => *n,
             Directions::Nodal(n) => n[idx],
+        }
+    }
+
+    /// The directions at the flat indices `range` (of a row, say).
+    pub(crate) fn row(&self, range: std::ops::Range<usize>) -> FibreRow<'_> {
+        match &self.directions {
+            Directions::Uniform(n) => FibreRow::Uniform(*n),
+            Directions::Nodal(n) => FibreRow::Nodal(&n[range]),
         }
     }
 

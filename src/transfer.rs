@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use crate::constitutive::Mat2;
 use crate::error::{Error, Result};
 use crate::fd::gradient;
-use crate::fibres::FibreField;
+use crate::fibres::{FibreField, FibreRow};
 use crate::grid::Grid;
 
 /// How a fine nodal field is restricted to the coarse nodes.
@@ -119,17 +119,7 @@ impl Taps {
     /// Applies the map along every row: `input` has rows of `n_in`, `out` rows of
     /// `self.outputs()`.
     fn along_rows(&self, input: &[f64], n_in: usize, out: &mut [f64]) {
-        let n_out = self.outputs();
-        for (row_in, row_out) in input.chunks_exact(n_in).zip(out.chunks_exact_mut(n_out)) {
-            for (o, value) in row_out.iter_mut().enumerate() {
-                let taps = o * self.taps..(o + 1) * self.taps;
-                *value = self.src[taps.clone()]
-                    .iter()
-                    .zip(&self.weight[taps])
-                    .map(|(&s, &w)| w * row_in[s])
-                    .sum();
-            }
-        }
+        taps_along_rows(self, input, n_in, out);
     }
 
     /// Applies the map along every column: rows of `input` are combined into rows of
@@ -142,11 +132,77 @@ impl Taps {
 
     /// Output row `o` of [`Taps::along_columns`].
     fn column_output(&self, o: usize, input: &[f64], nx: usize, row_out: &mut [f64]) {
-        row_out.fill(0.0);
-        for k in o * self.taps..(o + 1) * self.taps {
-            let (s, w) = (self.src[k], self.weight[k]);
-            for (value, x) in row_out.iter_mut().zip(&input[s * nx..(s + 1) * nx]) {
-                *value += w * x;
+        taps_column_output(self, o, input, nx, row_out);
+    }
+}
+
+/// [`Taps::along_rows`], compiled for AVX-512, AVX2 and NEON with runtime dispatch (no
+/// operation is fused, so every build gives the same bits; likewise below).
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn taps_along_rows(taps: &Taps, input: &[f64], n_in: usize, out: &mut [f64]) {
+    let n_out = taps.outputs();
+    for (row_in, row_out) in input.chunks_exact(n_in).zip(out.chunks_exact_mut(n_out)) {
+        for ((value, src), weight) in row_out
+            .iter_mut()
+            .zip(taps.src.chunks_exact(taps.taps))
+            .zip(taps.weight.chunks_exact(taps.taps))
+        {
+            *value = src.iter().zip(weight).map(|(&s, &w)| w * row_in[s]).sum();
+        }
+    }
+}
+
+/// [`Taps::column_output`].
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn taps_column_output(taps: &Taps, o: usize, input: &[f64], nx: usize, row_out: &mut [f64]) {
+    row_out.fill(0.0);
+    for k in o * taps.taps..(o + 1) * taps.taps {
+        let (s, w) = (taps.src[k], taps.weight[k]);
+        for (value, x) in row_out.iter_mut().zip(&input[s * nx..(s + 1) * nx]) {
+            *value += w * x;
+        }
+    }
+}
+
+/// `J = det F` and `Ic = |F n|^2` along a row from the components of `F` there.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn area_and_fibre_stretch<'a>(
+    f: [&[f64]; 4],
+    fibres: FibreRow<'a>,
+    jacobian: &mut [f64],
+    fibre_invariant: &mut [f64],
+) {
+    let [f11, f12, f21, f22] = f;
+    let nodes = f11
+        .iter()
+        .zip(f12)
+        .zip(f21)
+        .zip(f22)
+        .map(|(((&a, &b), &c), &d)| Mat2::new(a, b, c, d));
+    let out = jacobian.iter_mut().zip(fibre_invariant.iter_mut());
+    match fibres {
+        FibreRow::Uniform(n) => {
+            for (f, (jac, ic)) in nodes.zip(out) {
+                *jac = f.determinant();
+                *ic = (f * n).norm_squared();
+            }
+        }
+        FibreRow::Nodal(n) => {
+            for ((f, (jac, ic)), n) in nodes.zip(out).zip(n) {
+                *jac = f.determinant();
+                *ic = (f * n).norm_squared();
             }
         }
     }
@@ -392,11 +448,8 @@ impl Transfer {
                 {
                     p.along_y.column_output(j, scratch, nx, f);
                 }
-                for i in 0..nx {
-                    let f = Mat2::new(f11[i], f12[i], f21[i], f22[i]);
-                    jac[i] = f.determinant();
-                    ic[i] = (f * fibres.at(j * nx + i)).norm_squared();
-                }
+                let f = [&f11[..], &f12[..], &f21[..], &f22[..]];
+                area_and_fibre_stretch(f, fibres.row(j * nx..(j + 1) * nx), jac, ic);
             });
         Ok(())
     }

@@ -82,7 +82,7 @@ fn rotation_gives_r_transpose_d_r_and_fibres_co_rotate() {
 #[test]
 fn rigid_operator_is_the_five_point_laplacian() {
     let grid = Grid::try_new(12, 8, 1.0, [0.0, 0.0]).unwrap();
-    let mut cond = DeformedConduction::try_new(grid, FIXED, FibreField::default()).unwrap();
+    let cond = DeformedConduction::try_new(grid, FIXED, FibreField::default()).unwrap();
     let op = cond.rigid_operator().unwrap();
     let five = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
     let v = grid.sample(|x, y| (0.7 * x).sin() * (1.3 * y + 0.2).cos() + 0.1 * x * y);
@@ -96,7 +96,8 @@ fn rigid_operator_is_the_five_point_laplacian() {
 
 #[test]
 fn fill_matches_the_nodal_tensor_and_does_not_depend_on_history() {
-    let grid = Grid::try_new(24, 16, 1.0, [-12.0, -8.0]).unwrap();
+    // 40 rows: the refill works in blocks of 16 rows, so three blocks, one short
+    let grid = Grid::try_new(24, 40, 1.0, [-12.0, -20.0]).unwrap();
     let mut t = Transfer::with_defaults(grid, 4).unwrap();
     let coarse = *t.coarse();
     let ux = coarse.sample(|x, y| 0.4 * (x * 0.3).sin() * (y * 0.5).cos());
@@ -105,7 +106,7 @@ fn fill_matches_the_nodal_tensor_and_does_not_depend_on_history() {
     let mut def = Deformation::identity(grid);
     t.prolong_displacement(&ux, &uy, &fibres, &mut def).unwrap();
     for model in [FIXED, ALIGNED] {
-        let mut cond = DeformedConduction::try_new(grid, model, fibres.clone()).unwrap();
+        let cond = DeformedConduction::try_new(grid, model, fibres.clone()).unwrap();
         let mut op = cond.rigid_operator().unwrap();
         cond.fill(&def, &mut op).unwrap();
         let k: Vec<SymmetricTensor> = (0..grid.len())
@@ -136,7 +137,7 @@ fn rejects_bad_input() {
     let mut def = Deformation::identity(grid);
     t.prolong_displacement(&ux, &coarse.zeros(), &FibreField::default(), &mut def)
         .unwrap();
-    let mut cond = DeformedConduction::try_new(grid, FIXED, FibreField::default()).unwrap();
+    let cond = DeformedConduction::try_new(grid, FIXED, FibreField::default()).unwrap();
     let mut op = cond.rigid_operator().unwrap();
     let before = op.clone();
     // the error gives J at the first inverted node (rows are checked in parallel)

@@ -107,8 +107,17 @@ fn symmetric_negative_semi_definite() {
 #[test]
 fn is_minus_the_gradient_of_the_discrete_energy() {
     let mut rng = XorShift::new(5);
-    let grid = Grid::try_new(7, 6, 0.9, [0.0, 0.0]).unwrap();
-    let [kxx, kyy, kxy] = random_tensor_field(&mut rng, grid.len());
+    // one block of rows, and 37 rows: blocks of 16 rows, the last one short
+    for grid in [
+        Grid::try_new(7, 6, 0.9, [0.0, 0.0]).unwrap(),
+        Grid::try_new(5, 37, 0.9, [0.0, 0.0]).unwrap(),
+    ] {
+        check_energy_identity(&mut rng, grid);
+    }
+}
+
+fn check_energy_identity(rng: &mut XorShift, grid: Grid) {
+    let [kxx, kyy, kxy] = random_tensor_field(rng, grid.len());
     let op = TensorDiffusion::from_corners(grid, &kxx, &kyy, &kxy).unwrap();
     let h = grid.h();
     let bilinear = |u: &[f64], v: &[f64]| {
@@ -195,6 +204,54 @@ fn gershgorin_bounds_the_spectrum() {
             "{estimate} > {bound}"
         );
         assert!((op.stable_dt() - 2.0 / bound).abs() < 1e-15);
+    }
+}
+
+/// On a grid of several blocks of rows: nodal rows given on demand give the operator of
+/// the whole nodal field, and the bound of the blocked refill is the bound of the whole
+/// weight field (`to_precision::<f64>` recomputes it row by row from the weights).
+#[test]
+fn refills_in_blocks_of_rows_like_the_whole_field() {
+    let mut rng = XorShift::new(23);
+    let grid = Grid::try_new(9, 37, 0.8, [0.0, 0.0]).unwrap();
+    let nx = grid.nx();
+    for _ in 0..3 {
+        let [kxx, kyy, kxy] = random_tensor_field(&mut rng, grid.len());
+        let whole = TensorDiffusion::from_nodal(grid, &kxx, &kyy, &kxy).unwrap();
+        let by_rows = TensorDiffusion::from_nodal_rows(grid, |j, row| {
+            row.xx.copy_from_slice(&kxx[j * nx..(j + 1) * nx]);
+            row.yy.copy_from_slice(&kyy[j * nx..(j + 1) * nx]);
+            row.xy.copy_from_slice(&kxy[j * nx..(j + 1) * nx]);
+        })
+        .unwrap();
+        assert_eq!(by_rows, whole);
+        assert_eq!(whole.to_precision::<f64>(), whole);
+        let corners = TensorDiffusion::from_corners(grid, &kxx, &kyy, &kxy).unwrap();
+        assert_eq!(corners.to_precision::<f64>(), corners);
+    }
+}
+
+/// The first invalid corner is reported whichever block of rows it is in.
+#[test]
+fn reports_the_first_invalid_corner_across_blocks() {
+    let grid = Grid::try_new(6, 40, 1.0, [0.0, 0.0]).unwrap();
+    let n = grid.len();
+    let (ones, zeros) = (vec![1.0; n], vec![0.0; n]);
+    let mut op = TensorDiffusion::from_corners(grid, &ones, &ones, &zeros).unwrap();
+    let before = op.clone();
+    let (early, late) = (grid.idx(2, 3), grid.idx(4, 20));
+    for (bad, expected) in [(vec![late], late), (vec![early, late], early)] {
+        let mut kxy = zeros.clone();
+        for b in bad {
+            kxy[b] = 1.5;
+        }
+        match op.update_from_corners(&ones, &ones, &kxy) {
+            Err(Error::NotPositiveSemiDefinite { index, xy, .. }) => {
+                assert_eq!((index, xy), (expected, 1.5));
+            }
+            other => panic!("expected an indefinite corner, got {other:?}"),
+        }
+        assert_eq!(op, before);
     }
 }
 

@@ -342,7 +342,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         let transfer = Transfer::with_defaults(grid, setup.spacing)?;
         let coarse = *transfer.coarse();
         let fibres = setup.fibres.clone();
-        let mut conduction = DeformedConduction::try_new(grid, setup.conductivity, fibres.clone())?;
+        let conduction = DeformedConduction::try_new(grid, setup.conductivity, fibres.clone())?;
         let mechanics_fibres = match fibres.nodal() {
             None => fibres.clone(),
             Some(nodal) => {
