@@ -183,8 +183,8 @@ impl<T: Real> BlockScratch<T> {
 /// Where a refill takes the corner tensors `K(i + 1/2, j + 1/2)` from, one row at a
 /// time, in increasing `j` within a block (after one call for the row below it).
 pub(super) trait CornerRows: Sync {
-    /// Writes the corner tensors of row `j` into `out` (`nodal_*` / `above_row` of
-    /// `scratch` are the source's to use).
+    /// Writes the corner tensors of row `j` into `scratch.corner_here` (its `nodal_*`
+    /// rows and `above_row` are the source's to use between calls).
     fn corner_row<T>(&self, grid: &Grid, j: usize, scratch: &mut BlockScratch<T>);
 }
 
