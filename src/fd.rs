@@ -468,9 +468,9 @@ impl<T: Real> TensorDiffusion<T> {
     /// Refills the operator in place from nodal values of `K` that `nodal(j, row)`
     /// writes for row `j` into `row` (no allocation; a corner takes the mean of its four
     /// nodes). The rows are asked for in blocks, in parallel: `nodal` is called about
-    /// once per row (12 % more at 200 rows), so the nodal field never needs to be
-    /// stored whole, and must give the same row whenever called. On error the operator
-    /// is left unchanged.
+    /// once per row (13 % more at 200 rows: two more rows per block of 16), so the
+    /// nodal field never needs to be stored whole, and must give the same row whenever
+    /// called. On error the operator is left unchanged.
     ///
     /// # Errors
     /// [`Error::NotPositiveSemiDefinite`] if a corner mean is not finite and PSD.

@@ -16,9 +16,9 @@ use super::SymmetricTensor;
 use crate::grid::Grid;
 use crate::real::Real;
 
-/// Rows per block of a refill: each block recomputes one corner row below it (and, from
-/// nodal tensors, one nodal row more), so larger blocks repeat less; 16 leaves 13 blocks
-/// at 200 rows to share between threads.
+/// Rows per block of a refill: each block recomputes the corner row below it (and, from
+/// nodal tensors, the nodal rows below and above it), so larger blocks repeat less; 16
+/// leaves 13 blocks at 200 rows to share between threads.
 const BLOCK_ROWS: usize = 16;
 
 /// One row of a symmetric tensor field, to be written: `xx[i], yy[i], xy[i]` at column
