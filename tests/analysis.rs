@@ -67,7 +67,8 @@ fn wrapped(k: usize, n: usize) -> isize {
 #[test]
 fn fft_correlation_matches_brute_force() {
     let mut rng = Rng(7);
-    for (nx, ny) in [(6, 5), (8, 8), (5, 7)] {
+    // bands of rows and of columns uneven and fewer than four, odd and even nx
+    for (nx, ny) in [(6, 5), (8, 8), (5, 7), (13, 11), (16, 9), (7, 4)] {
         let grid = Grid::try_new(nx, ny, 1.0, [0.0; 2]).unwrap();
         for definition in DEFINITIONS {
             let reference = rng.field(grid.len());
@@ -95,6 +96,40 @@ fn fft_correlation_matches_brute_force() {
                     (wrapped(sx, nx), wrapped(sy, ny))
                 );
             }
+        }
+    }
+}
+
+/// The correlator on a pool of `threads` threads.
+fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+#[test]
+fn correlation_does_not_depend_on_the_thread_count() {
+    let grid = Grid::try_new(30, 23, 1.0, [0.0; 2]).unwrap();
+    let mut rng = Rng(11);
+    let (reference, frame) = (rng.field(grid.len()), rng.field(grid.len()));
+    for definition in DEFINITIONS {
+        let run = |threads| {
+            in_pool(threads, || {
+                let mut c = Correlator::try_new(&grid, &reference, definition).unwrap();
+                let map: Vec<u64> = c
+                    .correlation_map(&frame)
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect();
+                (map, c.correlate(&frame).unwrap())
+            })
+        };
+        let serial = run(1);
+        for threads in [2, 3] {
+            assert_eq!(run(threads), serial, "{definition:?} on {threads} threads");
         }
     }
 }

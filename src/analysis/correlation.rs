@@ -48,9 +48,15 @@
 //! `C = IDFT( R · conj(F) ) / (N ||r|| ||f||)` with `N = nx ny`, `R`, `F` the unnormalised
 //! 2D DFTs: since both maps are real, `sum_X r(X + s) f(X) = (1/N) sum_k R(k) conj(F(k))
 //! e^{2 pi i k·s/N}`. Rows are transformed with `realfft` (real-to-complex, `nx/2 + 1`
-//! bins), columns with `rustfft` after a transpose. The reference spectrum, scaled by
-//! `1 / (N ||r||)`, is computed once; each frame costs one forward and one inverse
-//! transform and no allocation.
+//! bins), columns with `rustfft`. The reference spectrum, scaled by `1 / (N ||r||)`, is
+//! computed once; each frame costs one forward and one inverse transform and no
+//! allocation, in three parallel passes over [`Correlator::BANDS`] fixed bands: the
+//! forward X transforms by bands of rows; then, by bands of columns, the gather of the
+//! band's columns, their forward Y transforms, the product with the reference spectrum
+//! and the inverse Y transforms, all while the band is in cache; then, by bands of rows,
+//! the gather of the rows, the inverse X transforms and each band's maximum. Every 1D
+//! transform and every product is computed alone, so the result does not depend on the
+//! thread count.
 
 use std::sync::Arc;
 
@@ -62,6 +68,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::grid::{check_finite, Grid};
+
+use super::reduce;
 
 /// Which correlation coefficient [`Correlator`] computes (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -208,7 +216,8 @@ impl Correlator {
                 reason: "must not vanish (a zero map, or a uniform map with mean removal, cannot be correlated)",
             });
         }
-        correlator.forward();
+        correlator.transform_rows();
+        correlator.transform_columns(ColumnPass::Spectrum);
         let scale = 1.0 / (grid.len() as f64 * norms.norm);
         correlator.reference_spectrum = correlator.columns.iter().map(|z| z * scale).collect();
         correlator.reference_norm = norms.norm;
@@ -232,24 +241,13 @@ impl Correlator {
     /// [`Error::ShapeMismatch`] if `frame` is not one value per node;
     /// [`Error::NonFinite`] if it holds a NaN or infinity.
     pub fn correlate(&mut self, frame: &[f64]) -> Result<CorrelationPeak> {
-        let Some(norm) = self.correlate_unscaled(frame)? else {
+        let Some((norm, (index, max))) = self.correlate_unscaled(frame)? else {
             return Ok(CorrelationPeak {
                 cmax: 0.0,
                 shift_x: 0,
                 shift_y: 0,
             });
         };
-        let (index, max) =
-            self.real
-                .iter()
-                .enumerate()
-                .fold((0, f64::NEG_INFINITY), |best, (k, &c)| {
-                    if c > best.1 {
-                        (k, c)
-                    } else {
-                        best
-                    }
-                });
         let (sx, sy) = self.grid.ij(index);
         Ok(CorrelationPeak {
             cmax: max / norm,
@@ -266,25 +264,23 @@ impl Correlator {
     /// As [`Correlator::correlate`].
     pub fn correlation_map(&mut self, frame: &[f64]) -> Result<&[f64]> {
         match self.correlate_unscaled(frame)? {
-            Some(norm) => self.real.iter_mut().for_each(|c| *c /= norm),
+            Some((norm, _)) => self.real.iter_mut().for_each(|c| *c /= norm),
             None => self.real.fill(0.0),
         }
         Ok(&self.real)
     }
 
-    /// Leaves `||f|| C(s)` in `self.real` and returns `||f||`, or `None` if the norm
-    /// vanishes (then `self.real` is garbage).
-    fn correlate_unscaled(&mut self, frame: &[f64]) -> Result<Option<f64>> {
+    /// Leaves `||f|| C(s)` in `self.real` and returns `||f||` with the first maximum of
+    /// `self.real` (index, value), or `None` if the norm vanishes (then `self.real` is
+    /// garbage).
+    fn correlate_unscaled(&mut self, frame: &[f64]) -> Result<Option<(f64, (usize, f64))>> {
         let norms = self.load("frame", frame)?;
         if norms.norm <= Self::NORM_FLOOR * (self.reference_norm + norms.raw) {
             return Ok(None);
         }
-        self.forward();
-        for (z, r) in self.columns.iter_mut().zip(&self.reference_spectrum) {
-            *z = r * z.conj();
-        }
-        self.inverse();
-        Ok(Some(norms.norm))
+        self.transform_rows();
+        self.transform_columns(ColumnPass::Correlate);
+        Ok(Some((norms.norm, self.inverse_rows())))
     }
 
     /// Checks `field` and copies it, centred if the definition says so, into `self.real`.
@@ -315,109 +311,125 @@ impl Correlator {
         Ok(Centred { norm, raw })
     }
 
-    /// 2D forward DFT of `self.real` into `self.columns` (column-major spectrum).
-    fn forward(&mut self) {
-        let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
+    /// Rows per band of the row passes and columns per band of the column pass
+    /// ([`Correlator::BANDS`] bands each).
+    fn band_sizes(&self) -> (usize, usize) {
+        (
+            self.grid.ny().div_ceil(Self::BANDS),
+            self.bins.div_ceil(Self::BANDS),
+        )
+    }
+
+    /// X transforms: the row spectra of `self.real` into `self.rows`, in parallel bands
+    /// of rows.
+    fn transform_rows(&mut self) {
+        let (nx, bins) = (self.grid.nx(), self.bins);
+        let (band_rows, _) = self.band_sizes();
         let row_forward = &self.row_forward;
-        rows_in_bands(
-            (&mut self.real, nx),
-            (&mut self.rows, bins),
-            &mut self.scratch,
-            |row, spectrum, scratch| {
-                row_forward
-                    .process_with_scratch(row, spectrum, scratch)
-                    .expect("buffer lengths are fixed at construction");
-            },
-        );
-        transpose(&self.rows, &mut self.columns, ny, bins);
-        columns_in_bands(
-            &*self.column_forward,
-            &mut self.columns,
-            ny,
-            bins,
-            &mut self.scratch,
-        );
-    }
-
-    /// 2D inverse DFT (unnormalised) of `self.columns` into `self.real`.
-    fn inverse(&mut self) {
-        let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
-        columns_in_bands(
-            &*self.column_inverse,
-            &mut self.columns,
-            ny,
-            bins,
-            &mut self.scratch,
-        );
-        transpose(&self.columns, &mut self.rows, bins, ny);
-        let row_inverse = &self.row_inverse;
-        rows_in_bands(
-            (&mut self.rows, bins),
-            (&mut self.real, nx),
-            &mut self.scratch,
-            |spectrum, row, scratch| {
-                // The X transform of a real field is real at kx = 0 (and kx = nx/2): drop
-                // the round-off imaginary parts the real inverse transform expects to be
-                // zero.
-                spectrum[0].im = 0.0;
-                if nx.is_multiple_of(2) {
-                    spectrum[bins - 1].im = 0.0;
+        self.real
+            .par_chunks_mut(band_rows * nx)
+            .zip(self.rows.par_chunks_mut(band_rows * bins))
+            .zip(self.scratch.par_iter_mut())
+            .for_each(|((real, rows), scratch)| {
+                for (row, spectrum) in real.chunks_exact_mut(nx).zip(rows.chunks_exact_mut(bins)) {
+                    row_forward
+                        .process_with_scratch(row, spectrum, scratch)
+                        .expect("buffer lengths are fixed at construction");
                 }
-                row_inverse
-                    .process_with_scratch(spectrum, row, scratch)
-                    .expect("buffer lengths are fixed at construction");
-            },
-        );
+            });
+    }
+
+    /// Y transforms, in parallel bands of columns: each band gathers its columns of
+    /// `self.rows` into `self.columns` (column-major, `kx * ny + ky`) and transforms
+    /// them forwards; with [`ColumnPass::Correlate`] it then multiplies them by the
+    /// reference spectrum (`R conj(F)`) and transforms them back while they are still
+    /// in its cache.
+    fn transform_columns(&mut self, pass: ColumnPass) {
+        let (ny, bins) = (self.grid.ny(), self.bins);
+        let (_, band_columns) = self.band_sizes();
+        let (rows, reference) = (&self.rows, &self.reference_spectrum);
+        let (forward, inverse) = (&self.column_forward, &self.column_inverse);
+        self.columns
+            .par_chunks_mut(band_columns * ny)
+            .zip(self.scratch.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (columns, scratch))| {
+                let first = b * band_columns;
+                let width = columns.len() / ny;
+                for (j, row) in rows.chunks_exact(bins).enumerate() {
+                    for (c, &z) in row[first..first + width].iter().enumerate() {
+                        columns[c * ny + j] = z;
+                    }
+                }
+                forward.process_with_scratch(columns, scratch);
+                if pass == ColumnPass::Correlate {
+                    let reference = &reference[first * ny..first * ny + columns.len()];
+                    for (z, r) in columns.iter_mut().zip(reference) {
+                        *z = r * z.conj();
+                    }
+                    inverse.process_with_scratch(columns, scratch);
+                }
+            });
+    }
+
+    /// Inverse X transforms (unnormalised) of the spectrum in `self.columns` into
+    /// `self.real`, in parallel bands of rows (each gathers its rows of the spectrum
+    /// into `self.rows` first); returns the first maximum of `self.real` (index, value).
+    fn inverse_rows(&mut self) -> (usize, f64) {
+        let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
+        let (band_rows, _) = self.band_sizes();
+        let (columns, row_inverse) = (&self.columns, &self.row_inverse);
+        let maxima: Vec<(usize, f64)> = self
+            .rows
+            .par_chunks_mut(band_rows * bins)
+            .zip(self.real.par_chunks_mut(band_rows * nx))
+            .zip(self.scratch.par_iter_mut())
+            .enumerate()
+            .map(|(b, ((rows, real), scratch))| {
+                let first = b * band_rows;
+                let height = rows.len() / bins;
+                for (kx, column) in columns.chunks_exact(ny).enumerate() {
+                    for (j, &z) in column[first..first + height].iter().enumerate() {
+                        rows[j * bins + kx] = z;
+                    }
+                }
+                for (spectrum, row) in rows.chunks_exact_mut(bins).zip(real.chunks_exact_mut(nx)) {
+                    // The X transform of a real field is real at kx = 0 (and kx = nx/2):
+                    // drop the round-off imaginary parts the real inverse transform
+                    // expects to be zero.
+                    spectrum[0].im = 0.0;
+                    if nx.is_multiple_of(2) {
+                        spectrum[bins - 1].im = 0.0;
+                    }
+                    row_inverse
+                        .process_with_scratch(spectrum, row, scratch)
+                        .expect("buffer lengths are fixed at construction");
+                }
+                let (index, max) = reduce::first_maximum(real);
+                (first * nx + index, max)
+            })
+            .collect();
+        // the bands in index order: the first band that holds the maximum has its
+        // first index
+        maxima
+            .into_iter()
+            .fold((0, f64::NEG_INFINITY), |best, band| {
+                if band.1 > best.1 {
+                    band
+                } else {
+                    best
+                }
+            })
     }
 }
 
-/// Calls `transform(row_in, row_out, scratch)` for every pair of rows of `input` and
-/// `output` (given with their row lengths, the same number of rows), in
-/// [`Correlator::BANDS`] parallel bands of whole rows, one scratch buffer each.
-fn rows_in_bands<A: Send, B: Send>(
-    (input, in_len): (&mut [A], usize),
-    (output, out_len): (&mut [B], usize),
-    scratch: &mut [Vec<Complex<f64>>],
-    transform: impl Fn(&mut [A], &mut [B], &mut [Complex<f64>]) + Sync,
-) {
-    let per_band = (input.len() / in_len).div_ceil(Correlator::BANDS);
-    input
-        .par_chunks_mut(per_band * in_len)
-        .zip(output.par_chunks_mut(per_band * out_len))
-        .zip(scratch.par_iter_mut())
-        .for_each(|((input, output), scratch)| {
-            for (row_in, row_out) in input
-                .chunks_exact_mut(in_len)
-                .zip(output.chunks_exact_mut(out_len))
-            {
-                transform(row_in, row_out, scratch);
-            }
-        });
-}
-
-/// Runs `fft` (length `len`) on each of the `count` contiguous columns of `columns`,
-/// in [`Correlator::BANDS`] parallel bands of whole columns, one scratch buffer each.
-fn columns_in_bands(
-    fft: &dyn Fft<f64>,
-    columns: &mut [Complex<f64>],
-    len: usize,
-    count: usize,
-    scratch: &mut [Vec<Complex<f64>>],
-) {
-    let per_band = count.div_ceil(Correlator::BANDS);
-    columns
-        .par_chunks_mut(per_band * len)
-        .zip(scratch.par_iter_mut())
-        .for_each(|(band, scratch)| fft.process_with_scratch(band, scratch));
-}
-
-/// `dst[c * rows + r] = src[r * cols + c]` for a `rows x cols` row-major `src`.
-fn transpose(src: &[Complex<f64>], dst: &mut [Complex<f64>], rows: usize, cols: usize) {
-    for (r, row) in src.chunks_exact(cols).enumerate() {
-        for (c, &z) in row.iter().enumerate() {
-            dst[c * rows + r] = z;
-        }
-    }
+/// What [`Correlator::transform_columns`] does after the forward Y transforms.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum ColumnPass {
+    /// Nothing more: `self.columns` holds the 2D spectrum (of the reference).
+    Spectrum,
+    /// Multiply by the reference spectrum and transform back.
+    Correlate,
 }
 
 /// Maps a shift index `0 <= k < n` to its representative in `(-n/2, n/2]`.
@@ -443,19 +455,6 @@ mod tests {
             (0..5).map(|k| wrap_shift(k, 5)).collect::<Vec<_>>(),
             [0, 1, 2, -2, -1]
         );
-    }
-
-    #[test]
-    fn transpose_round_trips() {
-        let src: Vec<Complex<f64>> = (0..12)
-            .map(|k| Complex::new(k as f64, -(k as f64)))
-            .collect();
-        let mut t = vec![Complex::new(0.0, 0.0); 12];
-        let mut back = t.clone();
-        transpose(&src, &mut t, 3, 4);
-        assert_eq!(t[3 + 2], src[2 * 4 + 1]); // (r = 2, c = 1) -> c * rows + r
-        transpose(&t, &mut back, 4, 3);
-        assert_eq!(back, src);
     }
 
     #[test]

@@ -31,6 +31,7 @@
 
 pub mod correlation;
 pub mod indicators;
+mod reduce;
 
 use std::path::Path;
 
@@ -93,7 +94,7 @@ impl CmaxTrace {
     pub fn try_new(grid: &Grid, reference: &[f64], config: &AnalysisConfig) -> Result<Self> {
         config.thresholds.validate()?;
         let correlator = Correlator::try_new(grid, reference, config.correlation)?;
-        let reference_amplitude = amplitude(reference);
+        let reference_amplitude = reduce::range(reference);
         if reference_amplitude <= 0.0 {
             return Err(Error::InvalidParameter {
                 name: "reference map amplitude",
@@ -132,7 +133,7 @@ impl CmaxTrace {
         self.samples.push(Sample {
             t,
             peak,
-            relative_amplitude: amplitude(frame) / self.reference_amplitude,
+            relative_amplitude: reduce::range(frame) / self.reference_amplitude,
         });
         Ok(peak)
     }
@@ -229,14 +230,4 @@ impl CmaxTrace {
         self.samples = samples;
         Ok(())
     }
-}
-
-/// `max - min` of a field.
-fn amplitude(field: &[f64]) -> f64 {
-    let (lo, hi) = field
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
-    hi - lo
 }
