@@ -100,15 +100,6 @@ fn fft_correlation_matches_brute_force() {
     }
 }
 
-/// The correlator on a pool of `threads` threads.
-fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
 #[test]
 fn correlation_does_not_depend_on_the_thread_count() {
     let grid = Grid::try_new(30, 23, 1.0, [0.0; 2]).unwrap();
@@ -116,7 +107,8 @@ fn correlation_does_not_depend_on_the_thread_count() {
     let (reference, frame) = (rng.field(grid.len()), rng.field(grid.len()));
     for definition in DEFINITIONS {
         let run = |threads| {
-            in_pool(threads, || {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads);
+            pool.build().unwrap().install(|| {
                 let mut c = Correlator::try_new(&grid, &reference, definition).unwrap();
                 let map: Vec<u64> = c
                     .correlation_map(&frame)

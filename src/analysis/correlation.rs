@@ -50,7 +50,7 @@
 //! e^{2 pi i k·s/N}`. Rows are transformed with `realfft` (real-to-complex, `nx/2 + 1`
 //! bins), columns with `rustfft`. The reference spectrum, scaled by `1 / (N ||r||)`, is
 //! computed once; each frame costs one forward and one inverse transform and no
-//! allocation, in three parallel passes over [`Correlator::BANDS`] fixed bands: the
+//! allocation, in three parallel passes over four fixed bands: the
 //! forward X transforms by bands of rows; then, by bands of columns, the gather of the
 //! band's columns, their forward Y transforms, the product with the reference spectrum
 //! and the inverse Y transforms, all while the band is in cache; then, by bands of rows,
