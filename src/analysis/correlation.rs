@@ -379,8 +379,7 @@ impl Correlator {
         let (nx, ny, bins) = (self.grid.nx(), self.grid.ny(), self.bins);
         let (band_rows, _) = self.band_sizes();
         let (columns, row_inverse) = (&self.columns, &self.row_inverse);
-        let maxima: Vec<(usize, f64)> = self
-            .rows
+        self.rows
             .par_chunks_mut(band_rows * bins)
             .zip(self.real.par_chunks_mut(band_rows * nx))
             .zip(self.scratch.par_iter_mut())
@@ -408,18 +407,17 @@ impl Correlator {
                 let (index, max) = reduce::first_maximum(real);
                 (first * nx + index, max)
             })
-            .collect();
-        // the bands in index order: the first band that holds the maximum has its
-        // first index
-        maxima
-            .into_iter()
-            .fold((0, f64::NEG_INFINITY), |best, band| {
-                if band.1 > best.1 {
-                    band
-                } else {
-                    best
-                }
-            })
+            .reduce(|| (0, f64::NEG_INFINITY), first_of_larger)
+    }
+}
+
+/// The larger of two (index, value) maxima, the smaller index on a tie: commutative and
+/// associative, so the bands' maxima combine to the first maximum in any order.
+fn first_of_larger(a: (usize, f64), b: (usize, f64)) -> (usize, f64) {
+    if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) {
+        b
+    } else {
+        a
     }
 }
 
