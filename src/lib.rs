@@ -12,7 +12,8 @@
 //! |---|---|
 //! | [`grid`] | periodic grids and the field layout |
 //! | [`fd`] | finite-difference operators (gradient, divergence, `Div(K Grad v)`) |
-//! | [`ionic`] | the [`ionic::IonicModel`] trait and the Aliev–Panfilov model |
+//! | [`ionic`] | the [`ionic::IonicModel`] trait, the Aliev–Panfilov model and its kernel variants |
+//! | [`cpu`] | the host CPU's identity, from which kernel variants are chosen |
 //! | [`real`] | the float types (`f64`, `f32`) of the rigid electrical path |
 //! | [`electrics`] | the tissue stepper, spiral initiation, observables |
 //! | [`kinematics`] | `F = Fe Fo`, activation laws |
@@ -32,6 +33,7 @@ pub mod analysis;
 pub mod conduction;
 pub mod constitutive;
 pub mod coupled;
+pub mod cpu;
 pub mod electrics;
 pub mod error;
 pub mod fd;

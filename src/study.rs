@@ -16,6 +16,7 @@ use crate::coupled::{
     CoupledSetup, CoupledState, CoupledStepper, Observer, SacForm, Sample, Stepping,
     StretchActivatedCurrent, Timings,
 };
+use crate::cpu::Cpu;
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
 use crate::electrics::protocol::Prerun;
 use crate::electrics::tissue::{TissueState, TissueStepper};
@@ -24,7 +25,7 @@ use crate::fd::ConstantDiagonal;
 use crate::fibres::FibreField;
 use crate::grid::Grid;
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
-use crate::ionic::{AlievPanfilov, IonicModel};
+use crate::ionic::{AlievPanfilov, IonicModel, Kernel};
 use crate::kinematics::LinearActivation;
 use crate::mechanics::MechanicsConfig;
 use crate::real::{Precision, Real};
@@ -147,28 +148,55 @@ impl Config {
     }
 
     /// As [`Config::to_toml`], with every key written, also those a serialised
-    /// configuration leaves out at their default (the two `precision` keys), for
-    /// `cardiomech config --print-default`. Parses back to the same configuration.
+    /// configuration leaves out at their default (the two `precision` keys and
+    /// `[electrics] kernel`), for `cardiomech config --print-default`. Parses back to
+    /// the same configuration.
     pub fn to_toml_complete(&self) -> String {
-        let precisions = [
-            ("[electrics]\n", self.electrics.precision),
-            ("[coupling]\n", self.coupling.precision),
+        let implied = |header: &'static str, key: &str, value: &str, left_out: bool| {
+            left_out.then(|| (header, format!("{header}{key} = \"{value}\"\n")))
+        };
+        let (electrics, coupling) = ("[electrics]\n", "[coupling]\n");
+        let keys = [
+            implied(
+                electrics,
+                "kernel",
+                self.electrics.kernel.name(),
+                self.electrics.kernel.is_auto(),
+            ),
+            implied(
+                electrics,
+                "precision",
+                self.electrics.precision.name(),
+                self.electrics.precision.is_f64(),
+            ),
+            implied(
+                coupling,
+                "precision",
+                self.coupling.precision.name(),
+                self.coupling.precision.is_f64(),
+            ),
         ];
-        precisions
-            .into_iter()
-            .fold(self.to_toml(), |text, (header, precision)| {
-                if precision.is_f64() {
-                    let key = format!("{header}precision = \"{}\"\n", precision.name());
-                    text.replacen(header, &key, 1)
-                } else {
-                    text
-                }
+        keys.into_iter()
+            .flatten()
+            .fold(self.to_toml(), |text, (header, with_key)| {
+                text.replacen(header, &with_key, 1)
             })
     }
 
-    /// The text that identifies the initial condition: the `[electrics]` table.
+    /// This configuration with `[electrics] kernel = "auto"` replaced by the host CPU's
+    /// kernel: the form whose text identifies results (the cached initial condition,
+    /// the run checkpoints, the sweep's plan and records), so that results of one
+    /// kernel are never continued or reused with another.
+    pub fn resolved(&self) -> Config {
+        let mut config = self.clone();
+        config.electrics.kernel = config.electrics.kernel.resolve();
+        config
+    }
+
+    /// The text that identifies the initial condition: the `[electrics]` table, with
+    /// the kernel resolved.
     fn init_key(&self) -> String {
-        toml::to_string(&self.electrics).expect("the pre-run serialises to TOML")
+        toml::to_string(&self.resolved().electrics).expect("the pre-run serialises to TOML")
     }
 }
 
@@ -192,6 +220,12 @@ pub struct InitSummary {
     pub probe: [f64; 2],
     /// Wall time of the pre-run (seconds).
     pub seconds: f64,
+    /// The Aliev–Panfilov kernel variant that ran.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// The CPU it ran on (brand string).
+    #[serde(default)]
+    pub cpu: String,
 }
 
 /// Name of the initial-condition checkpoint in an `init` directory.
@@ -284,6 +318,8 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         tip_charges: tips.iter().map(|t| t.charge).collect(),
         probe,
         seconds,
+        kernel: prerun.kernel.resolve(),
+        cpu: Cpu::host().model_name.clone(),
     })
 }
 
@@ -331,6 +367,12 @@ pub struct RunSummary {
     pub timings: crate::coupled::Timings,
     /// Total wall time (seconds).
     pub seconds: f64,
+    /// The Aliev–Panfilov kernel variant that ran.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// The CPU the run (or its last part, after a resume) ran on (brand string).
+    #[serde(default)]
+    pub cpu: String,
 }
 
 /// Records the run statistics and the probes, and keeps the frames at local maxima of
@@ -854,7 +896,7 @@ impl<'a, T: Real> Case<'a, T> {
             0.0,
             0,
         )
-        .with_config(self.config.to_toml())
+        .with_config(self.config.resolved().to_toml())
         .with_extra(serde_json::json!({ "initial_condition": self.init_fingerprint }))
     }
 
@@ -931,6 +973,8 @@ impl<'a, T: Real> Case<'a, T> {
             stopped_early,
             timings,
             seconds: self.start.elapsed().as_secs_f64(),
+            kernel: self.config.electrics.kernel.resolve(),
+            cpu: Cpu::host().model_name.clone(),
         };
         Ok(Simulation {
             grid: *self.stepper.grid(),

@@ -4,10 +4,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use cardiomech::cpu::Cpu;
 use cardiomech::electrics::{NoSource, TissueState, TissueStepper};
 use cardiomech::fd::ConstantDiagonal;
 use cardiomech::io::npy;
-use cardiomech::ionic::AlievPanfilov;
+use cardiomech::ionic::{AlievPanfilov, Kernel};
 use cardiomech::real::Precision;
 use cardiomech::{Error, Grid, Real, Result};
 
@@ -59,6 +60,10 @@ pub struct Args {
     /// the outputs written back as float64.
     #[arg(long, default_value_t = Precision::F64)]
     pub precision: Precision,
+    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
+    /// division-free or divide.
+    #[arg(long, default_value_t = Kernel::Auto)]
+    pub kernel: Kernel,
 }
 
 /// A 2D field read from NPY, in the crate's layout.
@@ -118,7 +123,9 @@ struct Timed {
 /// Runs `args.steps` steps in precision `T` from `v0`, `w0` after `args.warmup`
 /// untimed ones.
 fn timed_run<T: Real>(args: &Args, grid: Grid, v0: Vec<f64>, w0: Vec<f64>) -> Result<Timed> {
-    let model = AlievPanfilov::default().to_precision::<T>();
+    let model = AlievPanfilov::default()
+        .to_precision::<T>()
+        .with_kernel(args.kernel);
     let diffusion = ConstantDiagonal::try_new(grid, args.dxx, args.dyy)?.to_precision::<T>();
     let mut stepper = TissueStepper::try_new(model, diffusion, args.scheme.into(), args.dt)?;
     let start = TissueState::from_fields(&grid, &AlievPanfilov::default(), 0.0, v0, w0)?
@@ -166,12 +173,14 @@ pub fn run(args: Args) -> Result<()> {
     write_field(args.out.join("w.npy"), &grid, &run.w, args.peer_layout)?;
     let updates = (grid.len() * args.steps) as f64;
     println!(
-        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
+        "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\", \"kernel\": \"{}\", \"cpu\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
         grid.nx(),
         grid.ny(),
         args.steps,
         cardiomech::ionic::Scheme::from(args.scheme),
         args.precision,
+        args.kernel.resolve(),
+        Cpu::host().model_name,
         run.threads,
         run.seconds,
         updates / run.seconds,

@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use cardiomech::ionic::Kernel;
 use cardiomech::real::Precision;
 use cardiomech::study::{load_or_run_init, run_case, Origin, Restart, RunEvent};
 
@@ -21,6 +22,10 @@ pub struct Args {
     /// `[coupling] precision`, f64); the mechanics and the analysis stay f64.
     #[arg(long)]
     precision: Option<Precision>,
+    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
+    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
+    #[arg(long)]
+    kernel: Option<Kernel>,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -50,6 +55,9 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     }
     if let Some(precision) = args.precision {
         config.coupling.precision = precision;
+    }
+    if let Some(kernel) = args.kernel {
+        config.electrics.kernel = kernel;
     }
     let out = args.out.unwrap_or_else(|| {
         PathBuf::from(format!(

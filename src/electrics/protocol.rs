@@ -25,7 +25,7 @@ use super::tissue::{NoSource, TissueState, TissueStepper};
 use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
 use crate::fd::{ConstantDiagonal, DiffusionOperator};
 use crate::grid::Grid;
-use crate::ionic::{AlievPanfilov, IonicModel, Scheme};
+use crate::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use crate::real::{Precision, Real};
 
 /// A half-open box `[x[0], x[1]) x [y[0], y[1])` in material coordinates.
@@ -286,6 +286,11 @@ pub struct Prerun {
     /// when `f64`.
     #[serde(skip_serializing_if = "Precision::is_f64")]
     pub precision: Precision,
+    /// Kernel variant of the Aliev–Panfilov reaction, here and in the coupled run
+    /// (`"auto"` default: the host CPU's, see [`crate::ionic::kernel`]). Left out of a
+    /// serialised configuration when `"auto"`.
+    #[serde(skip_serializing_if = "Kernel::is_auto")]
+    pub kernel: Kernel,
 }
 
 impl Default for Prerun {
@@ -299,6 +304,7 @@ impl Default for Prerun {
             protocol: Protocol::default(),
             t_end: 600.0,
             precision: Precision::F64,
+            kernel: Kernel::Auto,
         }
     }
 }
@@ -330,9 +336,10 @@ impl Prerun {
     }
 
     /// The Aliev–Panfilov model in precision `T`, with the flush threshold of the
-    /// configuration if it is valid in `T`, else `T`'s default.
+    /// configuration if it is valid in `T`, else `T`'s default, and the configured
+    /// [`Prerun::kernel`].
     pub fn model_in<T: Real>(&self) -> AlievPanfilov<T> {
-        let model = self.model.to_precision::<T>();
+        let model = self.model.to_precision::<T>().with_kernel(self.kernel);
         model
             .with_flush_below(self.model.flush_below())
             .unwrap_or(model)

@@ -41,6 +41,22 @@
 //! then about equally loaded (both on the divide unit, or both on the FMA ports, measured
 //! slower). Explicit Euler takes its one reciprocal, `1 / (mu2 + v)`, the same way.
 //!
+//! # The divide kernel
+//!
+//! Where the divide unit is fast, [`Kernel::Divide`] computes (29) with a hardware
+//! divide and (30) multiplied through by `P = mu2 + v'` only, a second divide:
+//!
+//! ```text
+//! v' = N / Q,   c = k v' (v' - a2 - 1),   A' = dt mu1,   B' = (1 + dt eps) P + dt mu1 c,
+//! C' = (dt eps c - w) P,   w' = -2 C' / (B' + sqrt(B'^2 - 4 A' C')).
+//! ```
+//!
+//! Two divides and one root, a third of the multiplies of the division-free form and a
+//! shorter chain from the inputs to the root. The roots are again those of (30); the
+//! results differ from the division-free kernel's in the last bits. Forward Euler takes
+//! its reciprocal with a divide. Which kernel runs is [`AlievPanfilov::kernel`], by
+//! default the host CPU's ([`Kernel::Auto`], table in [`crate::ionic::kernel`]).
+//!
 //! # Outside the nominal range
 //!
 //! * `Q = 1 + dt k (v - a1)(v - 1) >= 1 - dt k (1 - a1)^2 / 4` for every `v`, so `Q > 0`
@@ -82,7 +98,7 @@
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
-use super::{division_free, is_bounded, IonicModel, Scheme};
+use super::{division_free, is_bounded, IonicModel, Kernel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
 use crate::real::Real;
 
@@ -101,6 +117,9 @@ pub struct AlievPanfilov<T: Real = f64> {
     /// The validated rate parameters (`f64`; their `flush_below` is not used).
     rates: Parameters,
     flush_below: T,
+    /// The kernel variant (never [`Kernel::Auto`]; not part of the parameters' serde
+    /// form, it is `[electrics] kernel`).
+    kernel: Kernel,
 }
 
 /// Plain parameter record (the serde mirror of [`AlievPanfilov`]; the paper's values,
@@ -164,7 +183,11 @@ impl<T: Real> TryFrom<Parameters> for AlievPanfilov<T> {
             flush_below: None,
             ..p.validated_rates()?
         };
-        Ok(Self { rates, flush_below })
+        Ok(Self {
+            rates,
+            flush_below,
+            kernel: Kernel::Auto.resolve(),
+        })
     }
 }
 
@@ -193,11 +216,12 @@ impl<T: Real> From<AlievPanfilov<T>> for Parameters {
 }
 
 impl Default for AlievPanfilov {
-    /// The paper's parameters (SPEC §2), in `f64`.
+    /// The paper's parameters (SPEC §2), in `f64`, with the host CPU's kernel.
     fn default() -> Self {
         Self {
             rates: Parameters::default(),
             flush_below: f64::DEFAULT_FLUSH_BELOW,
+            kernel: Kernel::Auto.resolve(),
         }
     }
 }
@@ -238,7 +262,23 @@ impl<T: Real> AlievPanfilov<T> {
         AlievPanfilov {
             rates: self.rates,
             flush_below: U::DEFAULT_FLUSH_BELOW,
+            kernel: self.kernel,
         }
+    }
+
+    /// The same model computed with kernel variant `kernel` ([`Kernel::Auto`]: the host
+    /// CPU's, see [`crate::ionic::kernel`]).
+    pub fn with_kernel(self, kernel: Kernel) -> Self {
+        Self {
+            kernel: kernel.resolve(),
+            ..self
+        }
+    }
+
+    /// The kernel variant the batched and single-cell steps use (never
+    /// [`Kernel::Auto`]).
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
     }
 
     /// The same model with another subnormal flush threshold (`0` disables flushing).
@@ -309,13 +349,21 @@ impl<T: Real> AlievPanfilov<T> {
     /// `source` is added to `dv/dt` (diffusion, stimulus, minus the SAC current).
     #[inline]
     pub fn semi_implicit_cell(&self, dt: T, v: T, w: T, source: T) -> (T, T) {
-        Coefficients::new(self, dt).semi_implicit(v, w, source)
+        let c = Coefficients::new(self, dt);
+        match self.kernel {
+            Kernel::Divide => c.semi_implicit_divide(v, w, source),
+            _ => c.semi_implicit(v, w, source),
+        }
     }
 
     /// One forward-Euler step of a single cell: returns `(v', w')`.
     #[inline]
     pub fn explicit_euler_cell(&self, dt: T, v: T, w: T, source: T) -> (T, T) {
-        Coefficients::new(self, dt).explicit_euler(v, w, source)
+        let c = Coefficients::new(self, dt);
+        match self.kernel {
+            Kernel::Divide => c.explicit_euler_with(v, w, source, |x| T::one() / x),
+            _ => c.explicit_euler_with(v, w, source, division_free::recip),
+        }
     }
 }
 
@@ -390,12 +438,28 @@ impl<T: Real> Coefficients<T> {
         )
     }
 
-    /// Forward Euler on both variables, old values on the right-hand side; the divide of
-    /// the recovery rate is the division-free reciprocal.
+    /// The divide kernel's (29)–(30): two divides and one root (see the module docs).
     #[inline(always)]
-    fn explicit_euler(&self, v: T, w: T, source: T) -> (T, T) {
+    fn semi_implicit_divide(&self, v: T, w: T, source: T) -> (T, T) {
+        let one = T::one();
+        let num = self.dt.mul_add((-v).mul_add(w, source), v);
+        let den = (self.dt_k * (v - self.a1)).mul_add(v - one, one);
+        let v_new = num / den;
+        let c = self.k * v_new * (v_new - self.one_plus_a2);
+        let p = self.mu2 + v_new;
+        let qb = self.one_plus_dt_eps.mul_add(p, self.dt_mu1 * c);
+        let qc = self.dt_eps.mul_add(c, -w) * p;
+        let x = qb + qb.mul_add(qb, -self.four_dt_mu1 * qc).max(T::zero()).sqrt();
+        let minus_two = -(one + one);
+        (self.flush(v_new), self.flush(minus_two * qc / x))
+    }
+
+    /// Forward Euler on both variables, old values on the right-hand side; the divide of
+    /// the recovery rate is `recip` (the division-free reciprocal or a divide).
+    #[inline(always)]
+    fn explicit_euler_with(&self, v: T, w: T, source: T, recip: impl Fn(T) -> T) -> (T, T) {
         let fv = (-self.k * v * (v - self.a1)).mul_add(v - T::one(), -v * w);
-        let rate = (self.mu1 * w).mul_add(division_free::recip(self.mu2 + v), self.eps);
+        let rate = (self.mu1 * w).mul_add(recip(self.mu2 + v), self.eps);
         let fw = -rate * (self.k * v).mul_add(v - self.one_plus_a2, w);
         (
             self.flush(self.dt.mul_add(fv + source, v)),
@@ -489,16 +553,26 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
         v_new: &mut [T],
     ) -> bool {
         let c = Coefficients::new(self, dt);
-        match scheme {
-            Scheme::SemiImplicit => {
-                batch(|v, w, s| c.semi_implicit(v, w, s), v, source, states, v_new)
+        let divide = |x: T| T::one() / x;
+        let (v, s, w, out) = (v, source, states, v_new);
+        match (scheme, self.kernel) {
+            (Scheme::SemiImplicit, Kernel::Divide) => {
+                batch(|v, w, s| c.semi_implicit_divide(v, w, s), v, s, w, out)
             }
-            Scheme::ExplicitEuler => batch(
-                |v, w, s| c.explicit_euler(v, w, s),
+            (Scheme::SemiImplicit, _) => batch(|v, w, s| c.semi_implicit(v, w, s), v, s, w, out),
+            (Scheme::ExplicitEuler, Kernel::Divide) => batch(
+                |v, w, s| c.explicit_euler_with(v, w, s, divide),
                 v,
-                source,
-                states,
-                v_new,
+                s,
+                w,
+                out,
+            ),
+            (Scheme::ExplicitEuler, _) => batch(
+                |v, w, s| c.explicit_euler_with(v, w, s, division_free::recip),
+                v,
+                s,
+                w,
+                out,
             ),
         }
     }
@@ -518,19 +592,85 @@ mod tests {
         (vn, -2.0 * cc / (b + (b * b - 4.0 * a * cc).sqrt()))
     }
 
+    /// Both kernels, whichever the host CPU would pick.
+    const KERNELS: [Kernel; 2] = [Kernel::DivisionFree, Kernel::Divide];
+
     #[test]
-    fn rearranged_kernel_matches_paper_form() {
-        let m = AlievPanfilov::default();
-        for &v in &[-0.01, 0.0, 1e-3, 0.1, 0.15, 0.5, 0.9, 1.0, 1.1] {
-            for &w in &[0.0, 1e-4, 0.3, 1.0, 2.5] {
-                for &s in &[-0.5, 0.0, 0.7] {
-                    let (v1, w1) = m.semi_implicit_cell(0.02, v, w, s);
-                    let (v2, w2) = paper_form(&m, 0.02, v, w, s);
-                    assert!((v1 - v2).abs() <= 4e-16 * v2.abs().max(1e-3), "{v} {w} {s}");
-                    assert!((w1 - w2).abs() <= 1e-15 * w2.abs().max(1e-3), "{v} {w} {s}");
+    fn every_kernel_matches_paper_form() {
+        for kernel in KERNELS {
+            let m = AlievPanfilov::default().with_kernel(kernel);
+            assert_eq!(m.kernel(), kernel);
+            for &v in &[-0.01, 0.0, 1e-3, 0.1, 0.15, 0.5, 0.9, 1.0, 1.1] {
+                for &w in &[0.0, 1e-4, 0.3, 1.0, 2.5] {
+                    for &s in &[-0.5, 0.0, 0.7] {
+                        let (v1, w1) = m.semi_implicit_cell(0.02, v, w, s);
+                        let (v2, w2) = paper_form(&m, 0.02, v, w, s);
+                        let at = format!("{kernel}: {v} {w} {s}");
+                        assert!((v1 - v2).abs() <= 4e-16 * v2.abs().max(1e-3), "{at}");
+                        assert!((w1 - w2).abs() <= 1e-15 * w2.abs().max(1e-3), "{at}");
+                    }
                 }
             }
         }
+    }
+
+    /// Forward Euler of every kernel against the rates written out, and the batch
+    /// against the single cell, bit for bit.
+    #[test]
+    fn every_kernel_matches_explicit_euler_and_batches_as_single_cells() {
+        let n = 37;
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.07) % 1.1 - 0.02).collect();
+        let source: Vec<f64> = (0..n).map(|i| 0.01 * (i % 5) as f64 - 0.02).collect();
+        let w0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.13) % 2.0).collect();
+        for kernel in KERNELS {
+            let m = AlievPanfilov::default().with_kernel(kernel);
+            for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
+                let (mut w, mut v_new) = (w0.clone(), vec![0.0; n]);
+                m.step(scheme, 0.02, &v, &source, &mut w, &mut v_new);
+                for i in 0..n {
+                    let (vc, wc) = match scheme {
+                        Scheme::SemiImplicit => m.semi_implicit_cell(0.02, v[i], w0[i], source[i]),
+                        Scheme::ExplicitEuler => {
+                            m.explicit_euler_cell(0.02, v[i], w0[i], source[i])
+                        }
+                    };
+                    assert_eq!(
+                        (v_new[i].to_bits(), w[i].to_bits()),
+                        (vc.to_bits(), wc.to_bits())
+                    );
+                }
+            }
+            for i in 0..n {
+                let (vc, wc) = m.explicit_euler_cell(0.02, v[i], w0[i], source[i]);
+                let ve = v[i] + 0.02 * (m.f_v(v[i], w0[i]) + source[i]);
+                let we = w0[i] + 0.02 * m.f_w(v[i], w0[i]);
+                assert!(
+                    (vc - ve).abs() <= 1e-15 && (wc - we).abs() <= 1e-15,
+                    "{kernel} {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn kernels_differ_only_in_the_last_bits() {
+        let (df, div) = KERNELS
+            .map(|k| AlievPanfilov::default().with_kernel(k))
+            .into();
+        let (mut equal, mut total) = (0, 0);
+        for i in 0..200 {
+            let (v, w) = (i as f64 * 0.0055, (i * 7 % 200) as f64 * 0.01);
+            let a = df.semi_implicit_cell(0.02, v, w, 0.01);
+            let b = div.semi_implicit_cell(0.02, v, w, 0.01);
+            assert!(a.0.to_bits().abs_diff(b.0.to_bits()) <= 4, "{v} {w}");
+            assert!(
+                (a.1 - b.1).abs() <= 4.0 * f64::EPSILON * a.1.abs().max(1e-3),
+                "{v} {w}"
+            );
+            equal += usize::from(a == b);
+            total += 1;
+        }
+        assert!(equal < total, "the two kernels are different arithmetic");
     }
 
     #[test]
@@ -548,7 +688,11 @@ mod tests {
             if let Some(i) = bad {
                 source[i] = value;
             }
-            for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
+            for (scheme, kernel) in [Scheme::SemiImplicit, Scheme::ExplicitEuler]
+                .into_iter()
+                .flat_map(|s| KERNELS.map(|k| (s, k)))
+            {
+                let m = m.with_kernel(kernel);
                 let (mut w1, mut v1) = (vec![0.2; n], vec![0.0; n]);
                 let (mut w2, mut v2) = (w1.clone(), v1.clone());
                 let fused = m.step_bounded(scheme, 0.02, &v, &source, &mut w1, &mut v1);

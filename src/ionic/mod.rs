@@ -38,8 +38,10 @@ pub mod aliev_panfilov;
 pub mod appendix_a;
 pub mod cell;
 mod division_free;
+pub mod kernel;
 
 pub use aliev_panfilov::AlievPanfilov;
+pub use kernel::Kernel;
 
 /// Largest `|v|` or `|state|` a run accepts: the potential of the normalised models
 /// lives in about `[-0.3, 1.2]`, so a value beyond `1e3` (or a NaN) means the

@@ -67,9 +67,15 @@ pub struct SweepPlan {
 }
 
 impl SweepPlan {
-    /// The plan of `config` over `beta x gs`.
+    /// The plan of `config` over `beta x gs`, with `config`'s kernel resolved
+    /// ([`Config::resolved`]): every point of a sweep directory, on whichever machine
+    /// computes it, runs the kernel of the plan.
     pub fn new(config: Config, beta: ParamRange, gs: ParamRange) -> Self {
-        Self { config, beta, gs }
+        Self {
+            config: config.resolved(),
+            beta,
+            gs,
+        }
     }
 
     /// Number of points.
