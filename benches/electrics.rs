@@ -11,7 +11,13 @@
 //!   perturbation) and the stretch-activated current `SacSource` of the same
 //!   deformation; also the refill of that operator (`update_from_nodal`), done once per
 //!   mechanics interval;
-//! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row, `f64` and `f32`.
+//! - `ap_kernel_row`: the batched kernel alone on one 4096-cell row, `f64` and `f32`;
+//! - `kernel_variants`: each Aliev–Panfilov [`Kernel`] variant by name, whatever `auto`
+//!   picks on this CPU: the rigid 200² step (`-run50`) in `f64` and `f32` and the
+//!   kernel alone on a 200-cell row (a row of the paper's grid).
+//!
+//! The ids without a kernel name run the kernel `auto` picks; the bench prints the CPU
+//! and that kernel first (`cardiomech::cpu::Cpu`).
 //!
 //! The ids ending in `-run50` time 50 steps in one `run` call at 200² (one parallel
 //! region for all of them, as the CLI and a coupled mechanics interval step them),
@@ -21,10 +27,11 @@
 use std::hint::black_box;
 
 use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
+use cardiomech::cpu::Cpu;
 use cardiomech::electrics::protocol::Prerun;
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{DiffusionOperator, TensorDiffusion};
-use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::{Grid, Real};
 use criterion::measurement::WallTime;
 use criterion::{
@@ -207,11 +214,83 @@ fn ap_kernel(c: &mut Criterion) {
     ap_kernel_in::<f32>(c);
 }
 
+/// Every kernel variant by name, in `f64` and `f32`: the rigid 200² step (`-run50`) and
+/// the kernel alone on a 200-cell row.
+fn kernel_variants(c: &mut Criterion) {
+    let cpu = Cpu::host();
+    eprintln!(
+        "CPU: {}; auto kernel: {}",
+        cpu.describe(),
+        Kernel::Auto.resolve()
+    );
+    let prerun = Prerun {
+        grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
+        t_end: 40.0,
+        ..Prerun::default()
+    };
+    let state = prerun.run().unwrap();
+    let mut group = c.benchmark_group("kernel_variants");
+    for kernel in [Kernel::DivisionFree, Kernel::Divide] {
+        let config = Prerun { kernel, ..prerun };
+        let mut stepper = config.stepper_in::<f64>().unwrap();
+        let mut s = state.clone();
+        bench_run(
+            &mut group,
+            &format!("{kernel}-f64"),
+            &mut stepper,
+            &mut s,
+            &NoSource,
+        );
+        let mut stepper = config.stepper_in::<f32>().unwrap();
+        let mut s = state.to_precision::<f32>().unwrap();
+        bench_run(
+            &mut group,
+            &format!("{kernel}-f32"),
+            &mut stepper,
+            &mut s,
+            &NoSource,
+        );
+        row_kernel::<f64>(&mut group, kernel);
+        row_kernel::<f32>(&mut group, kernel);
+    }
+    group.finish();
+}
+
+/// The kernel alone on a 200-cell row of `v in [0, 1.1)`, `w in [0, 2)`, in `T`.
+fn row_kernel<T: Real>(group: &mut BenchmarkGroup<'_, WallTime>, kernel: Kernel) {
+    let n = 200;
+    let model = AlievPanfilov::default()
+        .to_precision::<T>()
+        .with_kernel(kernel);
+    let at = |x: f64| T::narrow(x);
+    let v: Vec<T> = (0..n).map(|i| at(1.1 * i as f64 / n as f64)).collect();
+    let source = vec![T::zero(); n];
+    let mut w: Vec<T> = (0..n)
+        .map(|i| at(2.0 * ((i * 37) % n) as f64 / n as f64))
+        .collect();
+    let mut v_new = vec![T::zero(); n];
+    group.throughput(Throughput::Elements(n as u64));
+    let id = BenchmarkId::new(format!("row-{kernel}-{}", T::NAME), n);
+    group.bench_function(id, |b| {
+        b.iter(|| {
+            let dt = at(0.02);
+            model.step(
+                Scheme::SemiImplicit,
+                dt,
+                black_box(&v),
+                &source,
+                &mut w,
+                &mut v_new,
+            )
+        })
+    });
+}
+
 // criterion's HTML plots need plotters backends this crate does not enable (it builds
 // plotters with the bitmap backend only), so plots are off; the numbers are printed.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = rigid_step, tensor_step, ap_kernel
+    targets = rigid_step, tensor_step, ap_kernel, kernel_variants
 }
 criterion_main!(benches);

@@ -385,3 +385,52 @@ fn unusable_checkpoints_are_not_used_and_the_run_says_why() {
         ))
     );
 }
+
+/// A run checkpoint and an initial condition made with one kernel variant are not
+/// continued with the other (the identity texts carry the resolved kernel), and
+/// `summary.json` records the kernel and the CPU.
+#[test]
+fn a_checkpoint_of_one_kernel_is_not_resumed_with_the_other() {
+    let dir = fresh_dir("kernels");
+    let (out, init) = (dir.join("run"), dir.join("init"));
+    let config_file = write_config(&dir, 10.0, 0.3);
+    let run = |kernel: &str| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_cardiomech"));
+        c.arg("run")
+            .arg("--config")
+            .arg(&config_file)
+            .arg("--out")
+            .arg(&out);
+        c.arg("--init").arg(&init).args(["--kernel", kernel]);
+        succeed(&mut c)
+    };
+    let summary = |path: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+    };
+    assert_eq!(stderr(&run("division-free")), "");
+    assert_eq!(
+        summary(&init.join("summary.json"))["kernel"],
+        "division-free"
+    );
+    let other = run("divide");
+    assert!(
+        stderr(&other).contains("another configuration; starting over"),
+        "{}",
+        stderr(&other)
+    );
+    let s = summary(&out.join("summary.json"));
+    assert_eq!(s["kernel"], "divide");
+    assert!(!s["cpu"].as_str().unwrap().is_empty());
+    assert_eq!(
+        summary(&init.join("summary.json"))["kernel"],
+        "divide",
+        "init redone"
+    );
+    // the same kernel again resumes (nothing to say)
+    let again = run("divide");
+    assert!(
+        !stderr(&again).contains("starting over"),
+        "{}",
+        stderr(&again)
+    );
+}

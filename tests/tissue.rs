@@ -5,7 +5,7 @@ use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Reg
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
 use cardiomech::ionic::cell::sac_source;
-use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::real::Precision;
 use cardiomech::{Error, Grid};
 
@@ -394,4 +394,81 @@ fn prerun_precision_key_selects_the_f32_path() {
         dv > 0.0 && dv < 500.0 * 4.0 * f64::from(f32::EPSILON),
         "{dv}"
     );
+}
+
+/// Each kernel variant on a tissue: bitwise independent of the thread count, in `f64`
+/// and `f32`, and within round-off of the other variant after 500 steps (the kernels
+/// differ by a few ulps per step; bound: 8 ulps per step, accumulated linearly).
+#[test]
+fn every_kernel_variant_is_thread_count_independent_and_agrees_with_the_other() {
+    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let start = small_protocol(20.0)
+        .initial_state(&grid, &AlievPanfilov::default())
+        .unwrap();
+    let run = |kernel: Kernel, threads: usize, single: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let model = AlievPanfilov::default().with_kernel(kernel);
+            let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+            if single {
+                let (model, d) = (model.to_precision::<f32>(), d.to_precision::<f32>());
+                let mut st = TissueStepper::try_new(model, d, Scheme::SemiImplicit, 0.02).unwrap();
+                let mut s = start.to_precision::<f32>().unwrap();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s.to_precision::<f64>().unwrap()
+            } else {
+                let mut st = TissueStepper::try_new(model, d, Scheme::SemiImplicit, 0.02).unwrap();
+                let mut s = start.clone();
+                st.run(&mut s, 500, &NoSource).unwrap();
+                s
+            }
+        })
+    };
+    let mut results = Vec::new();
+    for kernel in [Kernel::DivisionFree, Kernel::Divide] {
+        for single in [false, true] {
+            let one = run(kernel, 1, single);
+            assert_eq!(one, run(kernel, 2, single), "{kernel}, f32 {single}");
+            results.push(one);
+        }
+    }
+    let ulps = |single: bool| {
+        if single {
+            f64::from(f32::EPSILON)
+        } else {
+            f64::EPSILON
+        }
+    };
+    for (pair, single) in [((0, 2), false), ((1, 3), true)] {
+        let (a, b) = (&results[pair.0], &results[pair.1]);
+        assert_ne!(a, b, "different arithmetic (f32 {single})");
+        let dv = max_abs_difference(a.v(), b.v());
+        let dw = max_abs_difference(a.states(), b.states());
+        let bound = 500.0 * 8.0 * ulps(single) * 2.0;
+        assert!(
+            dv < bound && dw < bound,
+            "f32 {single}: {dv}, {dw} > {bound}"
+        );
+    }
+}
+
+/// `[electrics] kernel`: parsed, left out of the serialised default, refused with its
+/// name when unknown, and selecting the kernel of the pre-run's model.
+#[test]
+fn prerun_kernel_key_selects_the_variant() {
+    for kernel in [Kernel::DivisionFree, Kernel::Divide] {
+        let parsed: Prerun = toml::from_str(&format!("kernel = \"{kernel}\"")).unwrap();
+        assert_eq!(parsed.kernel, kernel);
+        assert_eq!(parsed.model_in::<f64>().kernel(), kernel);
+        assert_eq!(parsed.model_in::<f32>().kernel(), kernel);
+    }
+    let auto = Prerun::default();
+    assert_eq!(auto.kernel, Kernel::Auto);
+    assert_eq!(auto.model_in::<f64>().kernel(), Kernel::Auto.resolve());
+    assert!(!toml::to_string(&auto).unwrap().contains("kernel"));
+    let err = toml::from_str::<Prerun>("kernel = \"fastest\"").unwrap_err();
+    assert!(err.to_string().contains("fastest"), "{err}");
 }
