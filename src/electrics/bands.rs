@@ -39,13 +39,22 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
 
 use crate::fd::StencilRows;
 use crate::real::Real;
 
-/// Spins of the step barrier (each a `spin_loop` hint, tens of cycles) before the waiting
-/// participant starts yielding its core to the scheduler.
-const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+/// How long a participant waiting at the step barrier spins (`spin_loop` hints) before
+/// it starts yielding its core to the scheduler: about one band of the paper's 200²
+/// grid on two cores (a step there takes 40–60 µs), so that a participant whose partner
+/// was descheduled gives its core away within a fraction of a step. (A count of spins
+/// would not do: a `spin_loop` hint takes 27 ns on AMD Zen 4, about 70 ns on Intel's
+/// recent server cores, where the earlier 16384 spins cost 10–25 steps.)
+const SPIN_BUDGET: Duration = Duration::from_micros(5);
+
+/// Spins between two readings of the clock while waiting (a reading costs about two
+/// spins).
+const SPINS_PER_CLOCK_READ: u32 = 16;
 
 /// What a band computes: one step of its rows.
 pub(super) trait BandStep<T>: Sync {
@@ -338,18 +347,23 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         }
     }
 
-    /// Spins until `target` band-steps are done (true) or a participant panicked.
+    /// Waits until `target` band-steps are done (true) or a participant panicked: spins
+    /// for [`SPIN_BUDGET`], then yields the core between checks.
     fn wait_for(&self, target: usize) -> bool {
-        let mut spins = 0u32;
+        let (mut spins, mut start, mut spinning) = (0u32, None, true);
         while self.done.load(Ordering::Acquire) < target {
             if self.panicked.load(Ordering::Acquire) {
                 return false;
             }
-            if spins < SPINS_BEFORE_YIELD {
-                spins += 1;
-                std::hint::spin_loop();
-            } else {
+            if !spinning {
                 std::thread::yield_now();
+                continue;
+            }
+            std::hint::spin_loop();
+            spins += 1;
+            if spins % SPINS_PER_CLOCK_READ == 0 {
+                let since = *start.get_or_insert_with(Instant::now);
+                spinning = since.elapsed() < SPIN_BUDGET;
             }
         }
         true
