@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+#[macro_use]
 mod cli;
 
 /// Cardiac electromechanics: spiral waves on a contractile tissue.
@@ -45,7 +46,7 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            note!("error: {e}");
             std::process::ExitCode::FAILURE
         }
     }

@@ -64,13 +64,13 @@ pub fn run(args: Args) -> Result<()> {
         summary.indicators.classification.label()
     );
     plot_cmax(&args.out.join("cmax.png"), &trace, &summary, &title)?;
-    println!(
+    say!(
         "{count} frames ({ny} x {nx}), {} correlation: {} ({} cycles); wrote {}/cmax.csv, summary.json and cmax.png",
         config.correlation.label(),
         summary.indicators.classification,
         summary.indicators.cycles,
         args.out.display()
-    );
+    )?;
     Ok(())
 }
 

@@ -94,10 +94,10 @@ pub fn run(args: Args) -> Result<()> {
     }
     out.flush().map_err(io)?;
     let ap = trace.action_potential(0.0);
-    println!("peak {:.6} at t = {:.4}", ap.peak, ap.t_peak);
+    say!("peak {:.6} at t = {:.4}", ap.peak, ap.t_peak)?;
     match ap.apd90 {
-        Some(apd) => println!("APD90 {apd:.4}"),
-        None => println!("APD90 none (no action potential, or no repolarisation by t_end)"),
+        Some(apd) => say!("APD90 {apd:.4}")?,
+        None => say!("APD90 none (no action potential, or no repolarisation by t_end)")?,
     }
     Ok(())
 }

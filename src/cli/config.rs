@@ -17,6 +17,6 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
             "nothing to do: use `cardiomech config --print-default`".into(),
         ));
     }
-    print!("{}", Config::default().to_toml_complete());
+    super::write_stdout(format_args!("{}", Config::default().to_toml_complete()))?;
     Ok(())
 }

@@ -27,7 +27,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
         config.electrics.kernel = kernel;
     }
     let (_, summary) = run_init(&config, &args.out)?;
-    println!(
+    say!(
         "init: t = {}, period = {}, wavelength x = {}, y = {}, {} tips {:?} ({:.2} s) -> {}",
         summary.t,
         fmt_opt(summary.period),
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
         summary.tips,
         summary.seconds,
         args.out.display()
-    );
+    )?;
     Ok(())
 }
 

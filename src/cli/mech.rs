@@ -141,7 +141,7 @@ pub fn run(args: Args) -> Result<()> {
     let path = args.out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Config(e.to_string()))?;
     std::fs::write(&path, text + "\n").map_err(|e| Error::io(&path, e))?;
-    println!(
+    say!(
         "mech: {} x {} nodes, {} Newton iterations, max |J-1| = {:.4}, mean |J-1| = {:.4} -> {}",
         grid.nx(),
         grid.ny(),
@@ -149,6 +149,6 @@ pub fn run(args: Args) -> Result<()> {
         stats.max_abs_j_minus_1,
         stats.mean_abs_j_minus_1,
         args.out.display()
-    );
+    )?;
     Ok(())
 }

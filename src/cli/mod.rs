@@ -1,4 +1,20 @@
-//! Subcommands of the `cardiomech` program, one module each.
+//! Subcommands of the `cardiomech` program, one module each, and the program's one way
+//! of writing to stdout and stderr ([`say!`], [`note!`]).
+
+/// `println!` that cannot panic: writes a line to stdout through [`write_stdout`] and
+/// returns its `Result`.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `eprintln!` that cannot panic: writes a line to stderr through [`write_stderr`].
+macro_rules! note {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stderr(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
 
 pub mod analyze;
 pub mod cell;
@@ -9,8 +25,9 @@ pub mod rigid;
 pub mod run;
 pub mod sweep;
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use cardiomech::study::Config;
 
@@ -33,4 +50,36 @@ pub fn progress_bar(what: &str) -> indicatif::ProgressBar {
     );
     bar.set_message(what.to_string());
     bar
+}
+
+/// Set once stdout turned out to be a closed pipe.
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Writes `text` to stdout and flushes it. A closed pipe (`cardiomech ... | head -1`)
+/// silences stdout for the rest of the process, as it would end a Unix tool, while the
+/// command goes on with its files and exits as it would have; any other failure (a full
+/// device, `> /dev/full`) is an error that names stdout.
+///
+/// # Errors
+/// [`cardiomech::Error::Io`] for `<stdout>` unless the failure is a closed pipe.
+pub fn write_stdout(text: std::fmt::Arguments<'_>) -> cardiomech::Result<()> {
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    match out.write_fmt(text).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            STDOUT_CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        Err(e) => Err(cardiomech::Error::io("<stdout>", e)),
+    }
+}
+
+/// Writes `text` to stderr; a failure is dropped (there is nowhere left to report it;
+/// the exit code still says whether the command failed).
+pub fn write_stderr(text: std::fmt::Arguments<'_>) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_fmt(text).and_then(|()| err.flush());
 }

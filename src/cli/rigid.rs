@@ -172,7 +172,7 @@ pub fn run(args: Args) -> Result<()> {
     write_field(args.out.join("v.npy"), &grid, &run.v, args.peer_layout)?;
     write_field(args.out.join("w.npy"), &grid, &run.w, args.peer_layout)?;
     let updates = (grid.len() * args.steps) as f64;
-    println!(
+    say!(
         "{{\"impl\": \"cardiomech\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\", \"kernel\": \"{}\", \"cpu\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}, \"checksum_sum_w\": {:e}}}",
         grid.nx(),
         grid.ny(),
@@ -186,6 +186,6 @@ pub fn run(args: Args) -> Result<()> {
         updates / run.seconds,
         run.v.iter().sum::<f64>(),
         run.w.iter().sum::<f64>(),
-    );
+    )?;
     Ok(())
 }

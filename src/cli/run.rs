@@ -82,14 +82,14 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     bar.finish_and_clear();
     let ind = &summary.analysis.indicators;
     if summary.stopped_early {
-        println!(
+        say!(
             "run: the activity died out at t = {}; stopped at t = {} ([coupling] stop_after_extinction = {})",
             ind.vanish_time.unwrap_or(f64::NAN),
             summary.intervals as f64 * config.electrics.dt * config.coupling.mechanics_interval as f64,
             config.coupling.stop_after_extinction
-        );
+        )?;
     }
-    println!(
+    say!(
         "run: beta = {}, Gs = {}: {} (cycles {}, mean period {}, trend {}, max|J-1| {:.4}, mean|J-1| {:.4}, {:.1} s) -> {}",
         summary.beta,
         summary.gs,
@@ -101,7 +101,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
         summary.mean_abs_j_minus_1,
         summary.seconds,
         out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -118,5 +118,5 @@ fn report_origin(bar: &indicatif::ProgressBar, checkpoint: &Path, origin: &Origi
             checkpoint.display()
         ),
     };
-    bar.suspend(|| eprintln!("{message}"));
+    bar.suspend(|| note!("{message}"));
 }

@@ -125,14 +125,14 @@ fn run_sweep(args: RunArgs) -> cardiomech::Result<()> {
                 RecomputeReason::Stale => "it was computed with another configuration".into(),
                 RecomputeReason::Corrupt(e) => format!("its record is corrupt ({e})"),
             };
-            eprintln!("sweep: recomputing {}: {why}", point.name());
+            note!("sweep: recomputing {}: {why}", point.name());
         }),
         SweepEvent::Finished { .. } => {
             let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
             bar.set_message(format!("sweep ({n} points done)"));
         }
         SweepEvent::Failed { point, error } => {
-            bar.suspend(|| eprintln!("sweep: {} failed: {error}", point.name()));
+            bar.suspend(|| note!("sweep: {} failed: {error}", point.name()));
         }
     };
     let report = sweep.run(&args.init, &options, &events)?;
@@ -152,7 +152,7 @@ fn print_summary(
     report: &SweepReport,
 ) -> cardiomech::Result<()> {
     let per_point = |total: f64| total / report.computed.max(1) as f64;
-    println!(
+    say!(
         "sweep {} (shard {}): {} computed, {} reused, {} left, {} failed in {:.1} s wall \
          ({:.2} s wall per point, {:.2} s per point on its own threads, jobs {})",
         sweep.dir().display(),
@@ -165,27 +165,30 @@ fn print_summary(
         per_point(report.seconds),
         per_point(report.point_seconds),
         options.jobs
-    );
+    )?;
     print_table(sweep)
 }
 
 fn print_table(sweep: &Sweep) -> cardiomech::Result<()> {
     let finished = sweep.finished()?;
     let results: Vec<_> = finished.iter().map(|(p, r)| (*p, &r.summary)).collect();
-    print!("{}", report::classification_table(sweep.plan(), &results));
+    super::write_stdout(format_args!(
+        "{}",
+        report::classification_table(sweep.plan(), &results)
+    ))?;
     Ok(())
 }
 
 fn run_merge(args: MergeArgs) -> cardiomech::Result<()> {
     let merged = sweep::merge(&args.dirs, &args.out)?;
-    println!(
+    say!(
         "merge: {} of {} points -> {}",
         merged.found,
         merged.sweep.plan().len(),
         args.out.display()
-    );
+    )?;
     for (point, state) in &merged.missing {
-        eprintln!("merge: {}: {}", point.name(), state.describe());
+        note!("merge: {}: {}", point.name(), state.describe());
     }
     print_table(&merged.sweep)
 }
