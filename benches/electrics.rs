@@ -17,7 +17,7 @@
 //!   kernel alone on a 200-cell row (a row of the paper's grid).
 //!
 //! The ids without a kernel name run the kernel `auto` picks; the bench prints the CPU
-//! and that kernel first (`cardiomech::cpu::Cpu`).
+//! and that kernel first (`cardiomech::host::Cpu`).
 //!
 //! The ids ending in `-run50` time 50 steps in one `run` call at 200² (one parallel
 //! region for all of them, as the CLI and a coupled mechanics interval step them),
@@ -27,10 +27,10 @@
 use std::hint::black_box;
 
 use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
-use cardiomech::cpu::Cpu;
 use cardiomech::electrics::protocol::Prerun;
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{DiffusionOperator, TensorDiffusion};
+use cardiomech::host::Cpu;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::{Grid, Real};
 use criterion::measurement::WallTime;

@@ -41,6 +41,14 @@ pub enum Error {
         /// Minimum nodes per side.
         min: usize,
     },
+    /// The grid has more nodes than the machine can address (`nx * ny` overflows).
+    #[error("grid {nx} x {ny} is too large: its node count overflows this machine's addresses")]
+    GridTooLarge {
+        /// Nodes along X.
+        nx: usize,
+        /// Nodes along Y.
+        ny: usize,
+    },
     /// An array does not have the shape the operation needs.
     #[error("shape mismatch for {what}: expected {expected}, found {found}")]
     ShapeMismatch {

@@ -68,6 +68,8 @@ impl Grid {
     ///
     /// # Errors
     /// [`Error::GridTooSmall`] if a side has fewer than [`Grid::MIN_NODES`] nodes;
+    /// [`Error::GridTooLarge`] if `nx * ny` overflows `usize` (whether the fields of a
+    /// job fit in memory is checked by the job, [`crate::host::ensure_memory`]);
     /// [`Error::InvalidParameter`] if `h` is not finite and positive or the origin is
     /// not finite.
     pub fn try_new(nx: usize, ny: usize, h: f64, origin: [f64; 2]) -> Result<Self> {
@@ -77,6 +79,9 @@ impl Grid {
                 ny,
                 min: Self::MIN_NODES,
             });
+        }
+        if nx.checked_mul(ny).is_none() {
+            return Err(Error::GridTooLarge { nx, ny });
         }
         ensure_positive("h", h)?;
         ensure_finite("x0", origin[0])?;

@@ -13,7 +13,7 @@
 //! | [`grid`] | periodic grids and the field layout |
 //! | [`fd`] | finite-difference operators (gradient, divergence, `Div(K Grad v)`) |
 //! | [`ionic`] | the [`ionic::IonicModel`] trait, the Aliev–Panfilov model and its kernel variants |
-//! | [`cpu`] | the host CPU's identity, from which kernel variants are chosen |
+//! | [`host`] | the machine: the CPU's identity (from which kernel variants are chosen), limits on threads and memory |
 //! | [`real`] | the float types (`f64`, `f32`) of the rigid electrical path |
 //! | [`electrics`] | the tissue stepper, spiral initiation, observables |
 //! | [`kinematics`] | `F = Fe Fo`, activation laws |
@@ -33,12 +33,12 @@ pub mod analysis;
 pub mod conduction;
 pub mod constitutive;
 pub mod coupled;
-pub mod cpu;
 pub mod electrics;
 pub mod error;
 pub mod fd;
 pub mod fibres;
 pub mod grid;
+pub mod host;
 pub mod io;
 pub mod ionic;
 pub mod kinematics;

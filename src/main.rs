@@ -39,16 +39,26 @@ fn main() -> std::process::ExitCode {
     // Run the command on a worker of a rayon pool (sized by RAYON_NUM_THREADS or the
     // cores): every parallel loop of the steppers is then a cheap fork-join on a worker
     // instead of an injection from the outside that waits for a sleeping thread to wake.
-    let result = match rayon::ThreadPoolBuilder::new().build() {
+    let result = rayon_threads().and_then(|()| match rayon::ThreadPoolBuilder::new().build() {
         Ok(pool) => pool.install(|| dispatch(cli.command)),
         Err(e) => Err(cardiomech::Error::Config(format!("thread pool: {e}"))),
-    };
+    });
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             note!("error: {e}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// Refuses a `RAYON_NUM_THREADS` beyond [`cardiomech::host::MAX_THREADS`] (rayon would
+/// try to start that many threads); values rayon ignores (unset, `0`, not a number) pass.
+fn rayon_threads() -> cardiomech::Result<()> {
+    let n = std::env::var("RAYON_NUM_THREADS").ok();
+    match n.and_then(|n| n.trim().parse::<usize>().ok()) {
+        Some(n) if n > 0 => cardiomech::host::ensure_threads("RAYON_NUM_THREADS", n),
+        _ => Ok(()),
     }
 }
 

@@ -16,7 +16,6 @@ use crate::coupled::{
     CoupledSetup, CoupledState, CoupledStepper, Observer, SacForm, Sample, Stepping,
     StretchActivatedCurrent, Timings,
 };
-use crate::cpu::Cpu;
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
 use crate::electrics::protocol::Prerun;
 use crate::electrics::tissue::{TissueState, TissueStepper};
@@ -24,6 +23,7 @@ use crate::error::{Error, Result};
 use crate::fd::ConstantDiagonal;
 use crate::fibres::FibreField;
 use crate::grid::Grid;
+use crate::host::{self, Cpu};
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
 use crate::ionic::{AlievPanfilov, IonicModel, Kernel};
 use crate::kinematics::LinearActivation;
@@ -228,6 +228,29 @@ pub struct InitSummary {
     pub cpu: String,
 }
 
+/// Memory estimate of the rigid pre-run per electrical node (bytes), checked against the
+/// available memory before anything is allocated ([`host::ensure_memory`]): measured
+/// 115 bytes per node at 200² (peak resident set of `cardiomech init`, 10.4 MB, minus
+/// the 5.8 MB of a process that allocates nothing) and 64 at 400², doubled.
+pub const INIT_BYTES_PER_NODE: u64 = 256;
+
+/// Memory estimate of one coupled run per electrical node (bytes; mechanics, transfer,
+/// analysis and the maps kept at the `Cmax` peaks included), checked like
+/// [`INIT_BYTES_PER_NODE`]: measured 900 bytes per node at 200² (peak resident set of
+/// `cardiomech run`, 42 MB), doubled.
+pub const RUN_BYTES_PER_NODE: u64 = 2048;
+
+/// Refuses a coupled run of `config` whose memory estimate ([`RUN_BYTES_PER_NODE`] per
+/// electrical node) exceeds the available memory; callers check it before they compute
+/// the initial condition, so that a run that cannot fit fails at once.
+///
+/// # Errors
+/// As [`host::ensure_memory`].
+pub fn ensure_run_fits(config: &Config) -> Result<()> {
+    let nodes = config.electrics.grid.len() as u64;
+    host::ensure_memory("run: [electrics.grid] nx x ny", nodes, RUN_BYTES_PER_NODE)
+}
+
 /// Name of the initial-condition checkpoint in an `init` directory.
 pub const INIT_STATE: &str = "state.chk";
 /// Window after the pre-run used to measure the rotation period.
@@ -239,6 +262,8 @@ const PERIOD_WINDOW: f64 = 150.0;
 /// # Errors
 /// Invalid configuration, numerical errors of the pre-run, or I/O errors.
 pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary)> {
+    let nodes = config.electrics.grid.len() as u64;
+    host::ensure_memory("init: [electrics.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
     create_dir(out)?;
     let start = Instant::now();
     let prerun = &config.electrics;
@@ -866,6 +891,7 @@ impl<'a, T: Real> Case<'a, T> {
     fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
         let start = Instant::now();
         config.coupling.validate()?;
+        ensure_run_fits(config)?;
         let stepper = paper_stepper_in(config)?;
         let init_fingerprint = serde_json::json!({
             "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),

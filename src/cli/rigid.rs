@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use cardiomech::cpu::Cpu;
 use cardiomech::electrics::{NoSource, TissueState, TissueStepper};
 use cardiomech::fd::ConstantDiagonal;
+use cardiomech::host::{self, Cpu};
 use cardiomech::io::npy;
 use cardiomech::ionic::{AlievPanfilov, Kernel};
 use cardiomech::real::Precision;
@@ -130,6 +130,9 @@ fn timed_run<T: Real>(args: &Args, grid: Grid, v0: Vec<f64>, w0: Vec<f64>) -> Re
     let mut stepper = TissueStepper::try_new(model, diffusion, args.scheme.into(), args.dt)?;
     let start = TissueState::from_fields(&grid, &AlievPanfilov::default(), 0.0, v0, w0)?
         .to_precision::<T>()?;
+    if let Some(threads) = args.threads {
+        host::ensure_threads("--threads", threads)?;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use cardiomech::ionic::Kernel;
 use cardiomech::real::Precision;
-use cardiomech::study::{load_or_run_init, run_case, Origin, Restart, RunEvent};
+use cardiomech::study::{ensure_run_fits, load_or_run_init, run_case, Origin, Restart, RunEvent};
 
 /// Arguments of `cardiomech run`.
 #[derive(clap::Args)]
@@ -65,6 +65,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
             config.coupling.beta, config.coupling.gs
         ))
     });
+    ensure_run_fits(&config)?;
     let init = load_or_run_init(&config, &args.init)?;
     let bar = super::progress_bar("coupled run");
     let restart = if args.fresh {

@@ -26,8 +26,9 @@ impl NpyArray {
     /// # Errors
     /// [`Error::ShapeMismatch`] if the product of `shape` is not `data.len()`.
     pub fn new(shape: Vec<usize>, data: Vec<f64>) -> Result<Self> {
-        let n: usize = shape.iter().product();
-        if n != data.len() {
+        let n = element_count(&shape);
+        if n != Some(data.len()) {
+            let n = n.map_or("more".into(), |n| n.to_string());
             return Err(Error::ShapeMismatch {
                 what: "npy array",
                 expected: format!("{n} values for shape {shape:?}"),
@@ -56,8 +57,9 @@ pub fn read(path: impl AsRef<Path>) -> Result<NpyArray> {
 /// failure.
 pub fn write(path: impl AsRef<Path>, shape: &[usize], data: &[f64]) -> Result<()> {
     let path = path.as_ref();
-    let n: usize = shape.iter().product();
-    if n != data.len() {
+    let n = element_count(shape);
+    if n != Some(data.len()) {
+        let n = n.map_or("more".into(), |n| n.to_string());
         return Err(Error::ShapeMismatch {
             what: "npy output",
             expected: format!("{n} values for shape {shape:?}"),
@@ -131,12 +133,13 @@ fn parse(bytes: &[u8]) -> std::result::Result<NpyArray, String> {
     }
     let shape_txt = dict_value(header, "shape").ok_or("NPY header has no 'shape'")?;
     let shape = parse_shape(shape_txt)?;
-    let n: usize = shape.iter().product();
     let body = &bytes[start + header_len..];
-    if body.len() < n * width {
+    let (n, needed) = element_count(&shape)
+        .and_then(|n| Some((n, n.checked_mul(width)?)))
+        .ok_or_else(|| format!("NPY shape {shape:?} has more values than any file can hold"))?;
+    if body.len() < needed {
         return Err(format!(
-            "truncated NPY data: shape {shape:?} needs {} bytes, file has {}",
-            n * width,
+            "truncated NPY data: shape {shape:?} needs {needed} bytes, file has {}",
             body.len()
         ));
     }
@@ -172,6 +175,11 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
         }
     }
     Some(rest)
+}
+
+/// The number of values of an array of `shape` (`None` if it overflows `usize`).
+fn element_count(shape: &[usize]) -> Option<usize> {
+    shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d))
 }
 
 fn parse_shape(text: &str) -> std::result::Result<Vec<usize>, String> {

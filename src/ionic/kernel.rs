@@ -31,8 +31,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::cpu::{Cpu, Vendor};
 use crate::error::{Error, Result};
+use crate::host::{Cpu, Vendor};
 
 /// How the Aliev–Panfilov kernels divide (configuration key `[electrics] kernel`, CLI
 /// `--kernel`; see the module docs).

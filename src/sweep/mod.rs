@@ -31,8 +31,11 @@ pub use store::{PointRecord, PointState};
 
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
+use crate::host;
 use crate::io::Lattice;
-use crate::study::{load_or_run_init, simulate, Config, RunSummary, SimulateOptions};
+use crate::study::{
+    load_or_run_init, simulate, Config, RunSummary, SimulateOptions, RUN_BYTES_PER_NODE,
+};
 
 /// One point of a sweep: indices into the ranges and the parameter values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -311,8 +314,15 @@ impl Sweep {
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
     ) -> Result<SweepReport> {
         let start = Instant::now();
-        check_workers("jobs", options.jobs)?;
-        check_workers("threads", options.threads)?;
+        host::ensure_threads("jobs", options.jobs)?;
+        host::ensure_threads("threads", options.threads)?;
+        let jobs = options.jobs.min(self.plan.len()) as u64;
+        let nodes = self.plan.config.electrics.grid.len() as u64;
+        host::ensure_memory(
+            "sweep: min(--jobs, points) runs of [electrics.grid] nx x ny at once",
+            nodes.saturating_mul(jobs),
+            RUN_BYTES_PER_NODE,
+        )?;
         create_dir(&self.dir.join(store::POINTS_DIR))?;
         store::write_plan(&self.dir, &self.plan)?;
         let mut todo = self.to_compute(options.shard, events)?;
@@ -570,17 +580,6 @@ fn best_state(sweeps: &[Sweep], point: &Point) -> Result<PointState> {
         }
     }
     Ok(best)
-}
-
-fn check_workers(name: &'static str, n: usize) -> Result<()> {
-    if n == 0 {
-        return Err(Error::InvalidParameter {
-            name,
-            value: 0.0,
-            reason: "must be at least 1",
-        });
-    }
-    Ok(())
 }
 
 fn create_dir(dir: &Path) -> Result<()> {
