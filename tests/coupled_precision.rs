@@ -25,18 +25,29 @@ fn stepper<T: Real>(config: &Config) -> PaperStepper<T> {
     study::paper_stepper_in(config).unwrap()
 }
 
-/// `intervals` mechanics intervals from `init` in precision `T` on `threads` threads.
-fn run<T: Real>(init: &TissueState, intervals: u64, threads: usize) -> CoupledState {
+/// `intervals` mechanics intervals of `config` from `init` in precision `T` on
+/// `threads` threads.
+fn run_of<T: Real>(
+    config: &Config,
+    init: &TissueState,
+    intervals: u64,
+    threads: usize,
+) -> CoupledState {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let mut stepper = stepper::<T>(&config());
+        let mut stepper = stepper::<T>(config);
         let mut state = stepper.state_from(init.clone());
         stepper.run(&mut state, intervals, &mut []).unwrap();
         state
     })
+}
+
+/// [`run_of`] of [`config`].
+fn run<T: Real>(init: &TissueState, intervals: u64, threads: usize) -> CoupledState {
+    run_of::<T>(&config(), init, intervals, threads)
 }
 
 fn bits(x: &[f64]) -> Vec<u64> {
@@ -163,4 +174,31 @@ fn the_precision_key_selects_f32_and_is_left_out_when_f64() {
     let dc = max_abs_difference(&cmax(&single), &cmax(&double));
     println!("f32 vs f64 Cmax over 40 intervals: max difference {dc:e}");
     assert!(dc > 0.0 && dc < 1e-3, "{dc:e}");
+}
+
+/// The coupled run (both precisions) on a tissue that 1 and 2 threads cut into different
+/// bands: bitwise the same state.
+#[test]
+fn coupled_runs_on_several_bands_do_not_depend_on_threads() {
+    let mut config = common::multi_band_config();
+    config.coupling.beta = 0.25;
+    config.coupling.gs = 0.3;
+    let [one, two] = common::band_layouts(&config);
+    assert_ne!(one, two, "1 and 2 threads split the rows differently");
+    assert!(one.1 > 1 && two.1 > 1, "several bands: {one:?} {two:?}");
+    let init = config.electrics.run().unwrap();
+    for single in [false, true] {
+        let run = |threads| match single {
+            false => run_of::<f64>(&config, &init, 4, threads),
+            true => run_of::<f32>(&config, &init, 4, threads),
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(bits(a.tissue.v()), bits(b.tissue.v()), "f32 {single}");
+        assert_eq!(
+            bits(a.tissue.states()),
+            bits(b.tissue.states()),
+            "f32 {single}"
+        );
+        assert_eq!(bits(&a.displacement), bits(&b.displacement), "f32 {single}");
+    }
 }

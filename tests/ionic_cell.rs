@@ -191,7 +191,12 @@ fn explicit_euler_is_first_order_against_dopri_reference() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { failure_persistence: None, ..ProptestConfig::default() })]
+    // a fixed seed: the same cases on every run and machine (failures reproduce)
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x1011_c311),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// v' solves (29) and w' solves the quadratic (30) (signs of SPEC §7); in the nominal
     /// range `w >= 0, 0 < v' < 1 + a2` the root is positive.

@@ -9,6 +9,36 @@ use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::real::Precision;
 use cardiomech::{Error, Grid};
 
+/// 64 x 512 cells, at least MIN_BAND_CELLS per band: 4 bands of 128 rows on one thread,
+/// 8 of 64 on two, so the thread-count tests compare different band layouts (they
+/// assert it).
+fn layout_grid() -> Grid {
+    Grid::try_new(64, 512, 1.0, [-32.0, -256.0]).unwrap()
+}
+
+/// Asserts that 1 and 2 threads cut `grid` into different bands.
+fn assert_layouts_differ(grid: Grid) {
+    let layout = |threads| {
+        in_pool(threads, || {
+            stepper(grid, Scheme::SemiImplicit).band_layout()
+        })
+    };
+    assert_ne!(
+        layout(1),
+        layout(2),
+        "1 and 2 threads split the rows differently"
+    );
+}
+
+/// `f` in a rayon pool of `threads` threads.
+fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 /// SAC with a stretch that varies over the grid (a stand-in for the coupled run).
 struct VaryingStretch {
     nx: usize,
@@ -58,25 +88,24 @@ fn max_abs_difference(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn results_are_bitwise_independent_of_the_thread_count() {
-    // 64 x 200 cells: one band per thread (at least MIN_BAND_CELLS each), so 1 and 2
-    // threads split the rows differently
-    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let grid = layout_grid();
     let run = |threads: usize, scheme: Scheme| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        in_pool(threads, || {
             let mut st = stepper(grid, scheme);
             let mut s = small_protocol(20.0)
                 .initial_state(&grid, st.model())
                 .unwrap();
-            st.run(&mut s, 300, &VaryingStretch { nx: 64 }).unwrap();
-            s
+            st.run(&mut s, 300, &VaryingStretch { nx: grid.nx() })
+                .unwrap();
+            (s, st.band_layout())
         })
     };
     for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
-        let (one, two) = (run(1, scheme), run(2, scheme));
+        let ((one, layout_one), (two, layout_two)) = (run(1, scheme), run(2, scheme));
+        assert_ne!(
+            layout_one, layout_two,
+            "1 and 2 threads split the rows differently"
+        );
         assert!(one.v().iter().any(|&v| v > 0.5), "a wave is present");
         assert_eq!(one.v(), two.v());
         assert_eq!(one.states(), two.states());
@@ -312,7 +341,8 @@ fn broken_wave_persists_and_literal_dies_out_by_t600() {
 /// has moved about 10 nodes).
 #[test]
 fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
-    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let grid = layout_grid();
+    assert_layouts_differ(grid);
     let start = small_protocol(20.0)
         .initial_state(&grid, &AlievPanfilov::default())
         .unwrap();
@@ -401,7 +431,8 @@ fn prerun_precision_key_selects_the_f32_path() {
 /// differ by a few ulps per step; bound: 8 ulps per step, accumulated linearly).
 #[test]
 fn every_kernel_variant_is_thread_count_independent_and_agrees_with_the_other() {
-    let grid = Grid::try_new(64, 200, 1.0, [-32.0, -100.0]).unwrap();
+    let grid = layout_grid();
+    assert_layouts_differ(grid);
     let start = small_protocol(20.0)
         .initial_state(&grid, &AlievPanfilov::default())
         .unwrap();

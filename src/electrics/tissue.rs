@@ -437,6 +437,15 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
         self.run(state, 1, source)
     }
 
+    /// The band layout a run would use in the current rayon pool: `(rows per band,
+    /// bands)` (the last band may be shorter). It never changes the result (see the
+    /// module docs); tests use it to check that two thread counts really split the grid
+    /// differently.
+    pub fn band_layout(&self) -> (usize, usize) {
+        let rows = self.band_rows();
+        (rows, self.grid().ny().div_ceil(rows))
+    }
+
     /// Rows per band: the rows shared out over [`BANDS_PER_THREAD`] bands per thread of
     /// the current rayon pool, but at least [`MIN_BAND_CELLS`] cells. The band layout
     /// does not change the result (see the module docs).

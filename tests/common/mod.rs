@@ -29,3 +29,26 @@ pub fn small_config() -> Config {
     });
     config
 }
+
+/// [`small_config`] on a 64 x 512 tissue (same spacing and protocol): at least
+/// `MIN_BAND_CELLS` per band, 4 bands on one thread and 8 on two, for the tests that
+/// compare thread counts (check with [`band_layouts`]).
+#[allow(dead_code)] // not every test crate that includes this module uses it
+pub fn multi_band_config() -> Config {
+    let mut config = small_config();
+    config.electrics.grid = Grid::try_new(64, 512, 2.0, [-64.0, -512.0]).unwrap();
+    config
+}
+
+/// The band layouts of the pre-run's stepper of `config` in pools of 1 and 2 threads
+/// (the coupled electrics cut the grid the same way).
+#[allow(dead_code)]
+pub fn band_layouts(config: &Config) -> [(usize, usize); 2] {
+    [1, 2].map(|threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| config.electrics.stepper_in::<f64>().unwrap().band_layout())
+    })
+}
