@@ -294,29 +294,55 @@ pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary
     Ok((state, summary))
 }
 
-/// The cached initial condition in `dir` if it was made with the same `[electrics]`
-/// configuration, otherwise a fresh [`run_init`] into `dir`.
+/// Folder of an `init` directory that holds the caches of other configurations, one
+/// subfolder per configuration named by the digest of its identity text.
+pub const OTHER_CONFIGURATIONS: &str = "by-config";
+
+/// The cached initial condition of `config` in `dir`, computed if missing, and never
+/// written over a cache of another configuration:
+///
+/// * `dir/state.chk` if it was made with the same `[electrics]` configuration (the
+///   kernel resolved, [`Config::resolved`]);
+/// * else `dir/by-config/<digest>/state.chk` ([`OTHER_CONFIGURATIONS`]; `<digest>` the 16
+///   hex digits of [`crate::io::checkpoint::digest`] of that configuration) if present;
+/// * else a fresh [`run_init`]: into `dir` if it holds no cache yet, otherwise into
+///   `dir/by-config/<digest>/`, so that the cache `dir` holds stays as it is.
 ///
 /// # Errors
 /// As [`run_init`]; a corrupt cache file is an error (delete it to recompute).
 pub fn load_or_run_init(config: &Config, dir: &Path) -> Result<TissueState> {
-    let path = dir.join(INIT_STATE);
-    if path.exists() {
-        let chk = Checkpoint::read(&path)?;
-        if chk.meta.config == config.init_key() {
-            let grid = config.electrics.grid;
-            let v = chk.array_of_len("v", grid.len())?.to_vec();
-            let states = chk.array("states")?.to_vec();
-            return TissueState::from_fields(
-                &grid,
-                &config.electrics.model,
-                chk.meta.time,
-                v,
-                states,
-            );
+    let key = config.init_key();
+    let own = dir
+        .join(OTHER_CONFIGURATIONS)
+        .join(format!("{:016x}", io::checkpoint::digest(key.as_bytes())));
+    for candidate in [dir, own.as_path()] {
+        if let Some(state) = read_init_cache(config, &candidate.join(INIT_STATE), &key)? {
+            return Ok(state);
         }
     }
-    run_init(config, dir).map(|(state, _)| state)
+    let target = if dir.join(INIT_STATE).exists() {
+        own.as_path()
+    } else {
+        dir
+    };
+    run_init(config, target).map(|(state, _)| state)
+}
+
+/// The initial condition in the checkpoint at `path` if it exists and was made with the
+/// identity text `key`.
+fn read_init_cache(config: &Config, path: &Path, key: &str) -> Result<Option<TissueState>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let chk = Checkpoint::read(path)?;
+    if chk.meta.config != key {
+        return Ok(None);
+    }
+    let grid = config.electrics.grid;
+    let v = chk.array_of_len("v", grid.len())?.to_vec();
+    let states = chk.array("states")?.to_vec();
+    let model = &config.electrics.model;
+    TissueState::from_fields(&grid, model, chk.meta.time, v, states).map(Some)
 }
 
 fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<InitSummary> {

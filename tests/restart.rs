@@ -421,11 +421,17 @@ fn a_checkpoint_of_one_kernel_is_not_resumed_with_the_other() {
     let s = summary(&out.join("summary.json"));
     assert_eq!(s["kernel"], "divide");
     assert!(!s["cpu"].as_str().unwrap().is_empty());
+    // the initial condition of the other kernel is computed beside the first, not over it
     assert_eq!(
         summary(&init.join("summary.json"))["kernel"],
-        "divide",
-        "init redone"
+        "division-free"
     );
+    let others: Vec<_> = std::fs::read_dir(init.join(study::OTHER_CONFIGURATIONS))
+        .unwrap()
+        .map(|e| e.unwrap().path().join("summary.json"))
+        .collect();
+    assert_eq!(others.len(), 1);
+    assert_eq!(summary(&others[0])["kernel"], "divide");
     // the same kernel again resumes (nothing to say)
     let again = run("divide");
     assert!(

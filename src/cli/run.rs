@@ -32,7 +32,8 @@ pub struct Args {
     /// Output directory (default: out/run_beta<B>_gs<G>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Directory of the cached initial condition (made by `init` if missing or stale).
+    /// Directory of the cached initial condition (made if missing; the initial conditions
+    /// of other configurations are kept in DIR/by-config/<digest>/, never overwritten).
     #[arg(long, default_value = "out/init")]
     init: PathBuf,
     /// Start from the initial condition even if OUT/checkpoint.chk holds an interrupted

@@ -61,7 +61,8 @@ struct RunArgs {
     /// Compute only shard K of N (1 <= K <= N): points n with n mod N = K - 1.
     #[arg(long, default_value = "1/1")]
     shard: Shard,
-    /// Directory of the cached initial condition (made by `init` if missing or stale).
+    /// Directory of the cached initial condition (made if missing; the initial conditions
+    /// of other configurations are kept in DIR/by-config/<digest>/, never overwritten).
     #[arg(long, default_value = "out/init")]
     init: PathBuf,
     /// Also write each point's pictures, probes and VTK file into cases/<point>/.

@@ -261,6 +261,13 @@ fn fnv1a_byte(h: u64, b: u8) -> u64 {
     (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
 }
 
+/// A 64-bit digest of `bytes` (FNV-1a, the checksum of the checkpoint format): names the
+/// per-configuration caches of an `init` directory
+/// ([`crate::study::load_or_run_init`]). Not cryptographic.
+pub fn digest(bytes: &[u8]) -> u64 {
+    fnv1a64(bytes)
+}
+
 /// FNV-1a, 64-bit: `h = (h xor byte) * 0x100000001b3` from `h = 0xcbf29ce484222325`.
 /// Any single changed byte changes the hash (each step is a bijection of `h`).
 fn fnv1a64(bytes: &[u8]) -> u64 {
