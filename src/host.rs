@@ -26,14 +26,16 @@ pub const MAX_THREADS: usize = 1024;
 /// variable the user wrote).
 ///
 /// # Errors
-/// [`Error::Config`] naming `what` and the limit.
-pub fn ensure_threads(what: &str, n: usize) -> Result<()> {
+/// [`Error::InvalidParameter`] naming `what` and the limit.
+pub fn ensure_threads(what: &'static str, n: usize) -> Result<()> {
     if (1..=MAX_THREADS).contains(&n) {
         Ok(())
     } else {
-        Err(Error::Config(format!(
-            "{what} = {n}: must be between 1 and {MAX_THREADS}"
-        )))
+        Err(Error::InvalidParameter {
+            name: what,
+            value: n as f64,
+            reason: "a thread count must lie between 1 and 1024 (host::MAX_THREADS)",
+        })
     }
 }
 
@@ -162,9 +164,17 @@ mod tests {
     fn thread_counts_are_bounded() {
         assert!(ensure_threads("--threads", 1).is_ok());
         assert!(ensure_threads("--threads", MAX_THREADS).is_ok());
+        assert_eq!(
+            MAX_THREADS.to_string(),
+            "1024",
+            "the limit the messages state"
+        );
         for n in [0, MAX_THREADS + 1, usize::MAX] {
             let e = ensure_threads("--threads", n).unwrap_err().to_string();
-            assert!(e.contains("--threads") && e.contains(&n.to_string()), "{e}");
+            assert!(
+                e.contains("--threads") && e.contains("between 1 and 1024"),
+                "{e}"
+            );
         }
     }
 

@@ -83,15 +83,13 @@ fn thread_counts_beyond_the_limit_are_refused_by_every_flag() {
             "--threads",
             n,
         ];
-        assert_refused(
-            &[&rigid[..], &["--out", out]].concat(),
-            &[],
-            &["--threads", n],
-        );
+        let limit = "between 1 and 1024";
+        let rigid = [&rigid[..], &["--out", out]].concat();
+        assert_refused(&rigid, &[], &["--threads", limit]);
         let sweep = [
             "sweep", "--beta", "0.1", "--gs", "0.1", "--jobs", n, "--out", out,
         ];
-        assert_refused(&sweep, &[], &["jobs", n]);
+        assert_refused(&sweep, &[], &["jobs", limit]);
     }
     for n in ["1025", "99999999"] {
         let env = [("RAYON_NUM_THREADS", n)];

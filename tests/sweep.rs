@@ -67,6 +67,12 @@ fn bad_ranges_are_typed_errors() {
         "0:1:0.1:2",
         "a:b:c",
         "",
+        // values that round to the same 12 decimals (one file name for several points)
+        "1e-13:1e-12:1e-13",
+        "0:5e-12:5e-13",
+        "1:1.000000000001:1e-13",
+        "1e-13", // a nonzero value that rounds to 0
+        "-4e-14",
     ] {
         match text.parse::<ParamRange>() {
             Err(Error::InvalidSpec { what: "range", .. }) => {}
@@ -82,6 +88,13 @@ fn bad_ranges_are_typed_errors() {
         .parse::<ParamRange>()
         .is_err());
     assert!(ParamRange::single(f64::INFINITY).is_err());
+    // the smallest steps a range keeps apart, and every point name distinct
+    for text in ["0:1e-11:1e-12", "0.1:0.100000000005:1e-12", "1e-12"] {
+        let range = text.parse::<ParamRange>().unwrap();
+        let names: std::collections::BTreeSet<String> =
+            range.values().iter().map(|v| v.to_string()).collect();
+        assert_eq!(names.len(), range.len(), "{text}");
+    }
 }
 
 #[test]
@@ -252,7 +265,9 @@ fn the_reference_sweep_writes_its_files() {
     assert_eq!(record.version, env!("CARGO_PKG_VERSION"));
     let config: Config = toml::from_str(&record.config).unwrap();
     assert_eq!((config.coupling.beta, config.coupling.gs), (0.3, 0.2));
-    assert_eq!(config.electrics, small_config().electrics);
+    // ... with the kernel resolved for the CPU that computed it
+    assert_eq!(config.electrics, small_config().resolved().electrics);
+    assert_ne!(config.electrics.kernel, cardiomech::ionic::Kernel::Auto);
     // the contraction grows the area change with beta (a physical sanity check)
     let j_of = |beta: f64| {
         let row = lines[1..]
@@ -442,10 +457,25 @@ fn two_shards_merged_give_the_full_sweep() {
     plan.config.coupling.t_end = 20.0;
     store::write_plan(&other, &plan).unwrap();
     assert!(matches!(
-        sweep::merge(&[shard_dir(1), other], &root.join("bad")),
+        sweep::merge(&[shard_dir(1), other.clone()], &root.join("bad")),
         Err(Error::Config(_))
     ));
     assert!(sweep::merge(&[root.join("no-such-sweep")], &root.join("bad")).is_err());
+    // nor merged into a directory that holds another plan's sweep: it is left untouched
+    let before = std::fs::read(other.join("sweep.json")).unwrap();
+    match sweep::merge(&[shard_dir(1), shard_dir(2)], &other) {
+        Err(Error::Config(m)) => assert!(m.contains("holds another sweep"), "{m}"),
+        r => panic!("expected a refusal, got {r:?}"),
+    }
+    assert_eq!(std::fs::read(other.join("sweep.json")).unwrap(), before);
+    assert!(!other.join("points").exists());
+    // merging again into the merged directory (the same plan) is fine
+    assert_eq!(
+        sweep::merge(&[shard_dir(1), shard_dir(2)], &merged)
+            .unwrap()
+            .found,
+        9
+    );
 }
 
 #[test]

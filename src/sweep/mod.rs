@@ -525,8 +525,9 @@ pub struct MergeReport {
 /// `out` may be one of `dirs`.
 ///
 /// # Errors
-/// [`Error::Config`] if no directory is given or the plans disagree; as
-/// [`store::read_plan`] for a directory that is not a sweep; I/O or drawing errors.
+/// [`Error::Config`] if no directory is given, the plans disagree, or `out` already
+/// holds a sweep of another plan (it is left untouched); as [`store::read_plan`] for a
+/// directory that is not a sweep; I/O or drawing errors.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     let sweeps = dirs
         .iter()
@@ -541,6 +542,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
             first.dir.display(),
             other.dir.display()
         )));
+    }
+    // never write over the results of another plan
+    if out.join(store::PLAN_FILE).exists() {
+        let existing = store::read_plan(out)?;
+        if !existing.agrees_with(&first.plan) {
+            return Err(Error::Config(format!(
+                "merge: {} holds another sweep (ranges or configuration differ); give a new or empty --out",
+                out.display()
+            )));
+        }
     }
     let merged = Sweep::new(first.plan.clone(), out);
     create_dir(&out.join(store::POINTS_DIR))?;

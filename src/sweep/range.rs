@@ -48,8 +48,8 @@ impl ParamRange {
     ///
     /// # Errors
     /// [`Error::InvalidSpec`] if a bound is not finite, `step <= 0`, `stop < start`,
-    /// `stop - start` is not a whole number of steps, or the range would hold more than
-    /// [`MAX_RANGE_LEN`] values.
+    /// `stop - start` is not a whole number of steps, the range would hold more than
+    /// [`MAX_RANGE_LEN`] values, or two of its values round to the same 12 decimals.
     pub fn try_new(start: f64, stop: f64, step: f64) -> Result<Self> {
         let text = format!("{start}:{stop}:{step}");
         let bad = |reason: String| Error::InvalidSpec {
@@ -77,18 +77,27 @@ impl ParamRange {
                 whole + 1.0
             )));
         }
-        Ok(Self {
+        let range = Self {
             start,
             step,
             len: whole as usize + 1,
             decimals: decimals(start).max(decimals(step)),
-        })
+        };
+        // the values are rounded to at most 12 decimals: steps below that would give
+        // points with the same value (and the same file name)
+        if (1..range.len).any(|k| range.value(k) <= range.value(k - 1)) {
+            return Err(bad(format!(
+                "values closer than 1e-{MAX_DECIMALS} collide (a range keeps {MAX_DECIMALS} decimals)"
+            )));
+        }
+        Ok(range)
     }
 
     /// The one-value range `value`.
     ///
     /// # Errors
-    /// [`Error::InvalidSpec`] if `value` is not finite.
+    /// [`Error::InvalidSpec`] if `value` is not finite, or nonzero and below the 12
+    /// decimals a range keeps.
     pub fn single(value: f64) -> Result<Self> {
         if !value.is_finite() {
             return Err(Error::InvalidSpec {
@@ -98,6 +107,13 @@ impl ParamRange {
             });
         }
         let decimals = decimals(value);
+        if value != 0.0 && round_to(value, decimals) == 0.0 {
+            return Err(Error::InvalidSpec {
+                what: "range",
+                text: value.to_string(),
+                reason: format!("a nonzero value below 1e-{MAX_DECIMALS} rounds to 0 (a range keeps {MAX_DECIMALS} decimals)"),
+            });
+        }
         Ok(Self {
             start: value,
             // a nominal spacing: the width of the value's cell in a map
