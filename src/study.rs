@@ -80,6 +80,7 @@ pub struct Coupling {
 
 impl Coupling {
     fn validate(&self) -> Result<()> {
+        crate::error::ensure_finite("beta", self.beta)?;
         crate::error::ensure_positive("t_end", self.t_end)?;
         if self.stop_after_extinction.is_nan() || self.stop_after_extinction < 0.0 {
             return Err(Error::InvalidParameter {
@@ -120,6 +121,26 @@ pub struct Output {
     pub checkpoint_every: u64,
 }
 
+impl Output {
+    /// Every probe finite and inside the electrical domain `grid` (`[x0, x0 + nx h) x
+    /// [y0, y0 + ny h)`): a probe outside is a typo, not a periodic image.
+    fn validate(&self, grid: &Grid) -> Result<()> {
+        let ([x0, y0], [lx, ly]) = (grid.origin(), grid.extent());
+        for &[x, y] in &self.probes {
+            for (value, low, length) in [(x, x0, lx), (y, y0, ly)] {
+                if !(value >= low && value < low + length) {
+                    return Err(Error::InvalidParameter {
+                        name: "[output] probes",
+                        value,
+                        reason: "a probe coordinate must be finite and inside the electrical grid",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for Output {
     fn default() -> Self {
         Self {
@@ -138,8 +159,24 @@ impl Config {
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        toml::from_str(&text)
-            .map_err(|e| Error::Config(format!("{}: {}", path.display(), e.message())))
+        let config: Config = toml::from_str(&text)
+            .map_err(|e| Error::Config(format!("{}: {}", path.display(), e.message())))?;
+        config
+            .validate()
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        Ok(config)
+    }
+
+    /// Checks the values that the tables' own deserialisation cannot: `[coupling]`
+    /// (`beta` finite, `t_end` positive, ...) and the probes of `[output]` against the
+    /// electrical grid. Done when a file is read, and again by [`run_init`] and every
+    /// coupled case, after the command line has changed keys.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the key.
+    pub fn validate(&self) -> Result<()> {
+        self.coupling.validate()?;
+        self.output.validate(&self.electrics.grid)
     }
 
     /// The configuration as TOML text.
@@ -262,6 +299,7 @@ const PERIOD_WINDOW: f64 = 150.0;
 /// # Errors
 /// Invalid configuration, numerical errors of the pre-run, or I/O errors.
 pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary)> {
+    config.validate()?;
     let nodes = config.electrics.grid.len() as u64;
     host::ensure_memory("init: [electrics.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
     create_dir(out)?;
@@ -916,7 +954,7 @@ struct Case<'a, T: Real> {
 impl<'a, T: Real> Case<'a, T> {
     fn new(config: &'a Config, init: TissueState, peak_frames: bool) -> Result<Self> {
         let start = Instant::now();
-        config.coupling.validate()?;
+        config.validate()?;
         ensure_run_fits(config)?;
         let stepper = paper_stepper_in(config)?;
         let init_fingerprint = serde_json::json!({

@@ -27,6 +27,9 @@ pub fn small_config() -> Config {
         keep_x: [-16.0, 16.0],
         keep_y_min: 2.0,
     });
+    // the default probes [0, 0] and [50, 50], the second by its periodic image: probes
+    // must lie inside the grid
+    config.output.probes = vec![[0.0, 0.0], [-30.0, -30.0]];
     config
 }
 

@@ -1,0 +1,56 @@
+//! Failure class 4 of the hardening issue (in part): configuration values that no
+//! table checks alone are refused when the file is read, and again after the command
+//! line changed them, with the key's name.
+#![cfg(feature = "cli")]
+
+use std::process::Command;
+
+use cardiomech::study::Config;
+
+#[test]
+fn bad_values_are_refused_with_the_key_name_when_read() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        ("[coupling]\nbeta = nan\n", "beta"),
+        ("[coupling]\nbeta = inf\n", "beta"),
+        ("[output]\nprobes = [[1e9, 0.0]]\n", "[output] probes"),
+        ("[output]\nprobes = [[nan, 0.0]]\n", "[output] probes"),
+        ("[output]\nprobes = [[0.0, 100.0]]\n", "[output] probes"), // the end is outside
+        ("[output]\nprobes = [[-100.5, 0.0]]\n", "[output] probes"),
+        ("[coupling]\nt_end = -1.0\n", "t_end"),
+    ] {
+        let file = dir.path().join("bad.toml");
+        std::fs::write(&file, text).unwrap();
+        let e = Config::from_toml_file(&file).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("bad.toml"), "{text}: {e}");
+    }
+    // the corners of the domain are inside
+    let file = dir.path().join("good.toml");
+    std::fs::write(
+        &file,
+        "[output]\nprobes = [[-100.0, -100.0], [99.5, 99.5]]\n",
+    )
+    .unwrap();
+    assert!(Config::from_toml_file(&file).is_ok());
+}
+
+#[test]
+fn a_bad_flag_is_refused_with_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cardiomech"))
+        .args(["run", "--beta", "nan", "--t-end", "1"])
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .arg("--init")
+        .arg(dir.path().join("init"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("`beta` = NaN"), "{stderr}");
+    assert!(
+        !dir.path().join("init").exists(),
+        "refused before the pre-run"
+    );
+}
