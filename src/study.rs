@@ -168,14 +168,22 @@ impl Config {
     }
 
     /// Checks the values that the tables' own deserialisation cannot: `[coupling]`
-    /// (`beta` finite, `t_end` positive, ...) and the probes of `[output]` against the
-    /// electrical grid. Done when a file is read, and again by [`run_init`] and every
+    /// (`beta` finite, `t_end` positive and at least one mechanics interval long, ...)
+    /// and the probes of `[output]` against the electrical grid. Done when a file is read, and again by [`run_init`] and every
     /// coupled case, after the command line has changed keys.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the key.
     pub fn validate(&self) -> Result<()> {
         self.coupling.validate()?;
+        let interval = self.coupling.mechanics_interval as f64 * self.electrics.dt;
+        if (self.coupling.t_end / interval).round() < 1.0 {
+            return Err(Error::InvalidParameter {
+                name: "t_end",
+                value: self.coupling.t_end,
+                reason: "shorter than half a mechanics interval ([coupling] mechanics_interval x [electrics] dt): the run would simulate nothing",
+            });
+        }
         self.output.validate(&self.electrics.grid)
     }
 

@@ -18,6 +18,9 @@ fn bad_values_are_refused_with_the_key_name_when_read() {
         ("[output]\nprobes = [[0.0, 100.0]]\n", "[output] probes"), // the end is outside
         ("[output]\nprobes = [[-100.5, 0.0]]\n", "[output] probes"),
         ("[coupling]\nt_end = -1.0\n", "t_end"),
+        // shorter than one mechanics interval (50 x 0.02): nothing to simulate
+        ("[coupling]\nt_end = 0.49\n", "t_end"),
+        ("[coupling]\nmechanics_interval = 100000\n", "t_end"),
     ] {
         let file = dir.path().join("bad.toml");
         std::fs::write(&file, text).unwrap();
@@ -49,6 +52,36 @@ fn a_bad_flag_is_refused_with_its_name() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(stderr.contains("`beta` = NaN"), "{stderr}");
+    assert!(
+        !dir.path().join("init").exists(),
+        "refused before the pre-run"
+    );
+}
+
+#[test]
+fn runs_and_sweeps_of_no_interval_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let (init, out) = (p("init"), p("out"));
+    for args in [
+        vec!["run", "--t-end", "0.3", "--init", &init, "--out", &out],
+        vec![
+            "sweep", "--t-end", "0.3", "--beta", "0.1", "--gs", "0.1", "--init", &init, "--out",
+            &out,
+        ],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_cardiomech"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("`t_end` = 0.3") && stderr.contains("simulate nothing"),
+            "{stderr}"
+        );
+    }
     assert!(
         !dir.path().join("init").exists(),
         "refused before the pre-run"

@@ -314,6 +314,7 @@ impl Sweep {
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
     ) -> Result<SweepReport> {
         let start = Instant::now();
+        self.plan.config.validate()?;
         host::ensure_threads("jobs", options.jobs)?;
         host::ensure_threads("threads", options.threads)?;
         let jobs = options.jobs.min(self.plan.len()) as u64;
