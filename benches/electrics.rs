@@ -182,18 +182,48 @@ fn tensor_step(c: &mut Criterion) {
     group.finish();
 }
 
-/// The kernel alone in precision `T` on one row of `v in [0, 1.1)`, `w in [0, 2)`; the
-/// `f64` ids are the plain scheme names.
+/// One row of `n` cells for the kernel alone: `v in [0, 1.1)` increasing, `w in [0, 2)`
+/// scattered, no source; and the output row.
+struct KernelRow<T> {
+    v: Vec<T>,
+    source: Vec<T>,
+    w: Vec<T>,
+    v_new: Vec<T>,
+}
+
+impl<T: Real> KernelRow<T> {
+    fn new(n: usize) -> Self {
+        let at = |x: f64| T::narrow(x);
+        Self {
+            v: (0..n).map(|i| at(1.1 * i as f64 / n as f64)).collect(),
+            source: vec![T::zero(); n],
+            w: (0..n)
+                .map(|i| at(2.0 * ((i * 37) % n) as f64 / n as f64))
+                .collect(),
+            v_new: vec![T::zero(); n],
+        }
+    }
+
+    /// One batched step of `model` with `scheme` and the paper's `dt`.
+    fn step(&mut self, model: &AlievPanfilov<T>, scheme: Scheme) {
+        let dt = T::narrow(0.02);
+        model.step(
+            scheme,
+            dt,
+            black_box(&self.v),
+            &self.source,
+            &mut self.w,
+            &mut self.v_new,
+        );
+    }
+}
+
+/// The kernel alone in precision `T` on a 4096-cell [`KernelRow`]; the `f64` ids are the
+/// plain scheme names.
 fn ap_kernel_in<T: Real>(c: &mut Criterion) {
     let n = 4096;
     let model = AlievPanfilov::default().to_precision::<T>();
-    let at = |x: f64| T::narrow(x);
-    let v: Vec<T> = (0..n).map(|i| at(1.1 * i as f64 / n as f64)).collect();
-    let source = vec![T::zero(); n];
-    let mut w: Vec<T> = (0..n)
-        .map(|i| at(2.0 * ((i * 37) % n) as f64 / n as f64))
-        .collect();
-    let mut v_new = vec![T::zero(); n];
+    let mut row = KernelRow::<T>::new(n);
     let mut group = c.benchmark_group("ap_kernel_row");
     group.throughput(Throughput::Elements(n as u64));
     let suffix = if T::NAME == "f64" {
@@ -203,7 +233,7 @@ fn ap_kernel_in<T: Real>(c: &mut Criterion) {
     };
     for scheme in [Scheme::SemiImplicit, Scheme::ExplicitEuler] {
         group.bench_function(format!("{}{suffix}", scheme.name()), |b| {
-            b.iter(|| model.step(scheme, at(0.02), black_box(&v), &source, &mut w, &mut v_new))
+            b.iter(|| row.step(&model, scheme))
         });
     }
     group.finish();
@@ -256,34 +286,16 @@ fn kernel_variants(c: &mut Criterion) {
     group.finish();
 }
 
-/// The kernel alone on a 200-cell row of `v in [0, 1.1)`, `w in [0, 2)`, in `T`.
+/// The kernel alone on a 200-cell [`KernelRow`] (a row of the paper's grid), in `T`.
 fn row_kernel<T: Real>(group: &mut BenchmarkGroup<'_, WallTime>, kernel: Kernel) {
     let n = 200;
     let model = AlievPanfilov::default()
         .to_precision::<T>()
         .with_kernel(kernel);
-    let at = |x: f64| T::narrow(x);
-    let v: Vec<T> = (0..n).map(|i| at(1.1 * i as f64 / n as f64)).collect();
-    let source = vec![T::zero(); n];
-    let mut w: Vec<T> = (0..n)
-        .map(|i| at(2.0 * ((i * 37) % n) as f64 / n as f64))
-        .collect();
-    let mut v_new = vec![T::zero(); n];
+    let mut row = KernelRow::<T>::new(n);
     group.throughput(Throughput::Elements(n as u64));
     let id = BenchmarkId::new(format!("row-{kernel}-{}", T::NAME), n);
-    group.bench_function(id, |b| {
-        b.iter(|| {
-            let dt = at(0.02);
-            model.step(
-                Scheme::SemiImplicit,
-                dt,
-                black_box(&v),
-                &source,
-                &mut w,
-                &mut v_new,
-            )
-        })
-    });
+    group.bench_function(id, |b| b.iter(|| row.step(&model, Scheme::SemiImplicit)));
 }
 
 // criterion's HTML plots need plotters backends this crate does not enable (it builds

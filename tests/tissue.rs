@@ -1,6 +1,8 @@
 //! The tissue stepper: thread-count independence, error reporting, subnormal flushing,
 //! the spiral protocols.
 
+mod common;
+
 use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Region, Segments};
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
@@ -8,6 +10,7 @@ use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::real::Precision;
 use cardiomech::{Error, Grid};
+use common::in_pool;
 
 /// 64 x 512 cells, at least MIN_BAND_CELLS per band: 4 bands of 128 rows on one thread,
 /// 8 of 64 on two, so the thread-count tests compare different band layouts (they
@@ -28,15 +31,6 @@ fn assert_layouts_differ(grid: Grid) {
         layout(2),
         "1 and 2 threads split the rows differently"
     );
-}
-
-/// `f` in a rayon pool of `threads` threads.
-fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
 }
 
 /// SAC with a stretch that varies over the grid (a stand-in for the coupled run).

@@ -2,6 +2,8 @@
 //! bits on any thread count and band layout, blow-ups stopped at the right step, panics
 //! propagated, no deadlock when the pool's other threads are busy.
 
+mod common;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -12,6 +14,7 @@ use cardiomech::fd::{ConstantDiagonal, DiffusionOperator, StencilRows};
 use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
 use cardiomech::{Error, Grid};
+use common::in_pool;
 
 const DT: f64 = 0.02;
 
@@ -90,14 +93,6 @@ fn serial_reference(
     }
     let t = state.t() + n as f64 * DT;
     TissueState::from_fields(grid, &model, t, v, states).unwrap()
-}
-
-fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
 }
 
 #[test]

@@ -48,10 +48,18 @@ pub fn multi_band_config() -> Config {
 #[allow(dead_code)]
 pub fn band_layouts(config: &Config) -> [(usize, usize); 2] {
     [1, 2].map(|threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| config.electrics.stepper_in::<f64>().unwrap().band_layout())
+        in_pool(threads, || {
+            config.electrics.stepper_in::<f64>().unwrap().band_layout()
+        })
     })
+}
+
+/// `f` in a rayon pool of `threads` threads.
+#[allow(dead_code)]
+pub fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
 }
