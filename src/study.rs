@@ -169,8 +169,9 @@ impl Config {
 
     /// Checks the values that the tables' own deserialisation cannot: `[coupling]`
     /// (`beta` finite, `t_end` positive and at least one mechanics interval long, ...)
-    /// and the probes of `[output]` against the electrical grid. Done when a file is read, and again by [`run_init`] and every
-    /// coupled case, after the command line has changed keys.
+    /// and the probes of `[output]` against the electrical grid. Done when a file is
+    /// read, and again by [`run_init`], every coupled case and the sweep, after the
+    /// command line has changed keys.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the key.

@@ -2,16 +2,13 @@
 
 use std::path::PathBuf;
 
-use cardiomech::ionic::Kernel;
 use cardiomech::study::run_init;
 
 /// Arguments of `cardiomech init`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
-    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
-    #[arg(long)]
-    kernel: Option<Kernel>,
+    #[command(flatten)]
+    kernel: super::KernelFlag,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -23,9 +20,7 @@ pub struct Args {
 /// Runs the pre-run and reports the spiral's period, wavelengths and tips.
 pub fn run(args: Args) -> cardiomech::Result<()> {
     let mut config = super::load_config(args.config.as_deref())?;
-    if let Some(kernel) = args.kernel {
-        config.electrics.kernel = kernel;
-    }
+    args.kernel.apply(&mut config);
     let (_, summary) = run_init(&config, &args.out)?;
     say!(
         "init: t = {}, period = {}, wavelength x = {}, y = {}, {} tips {:?} ({:.2} s) -> {}",

@@ -31,6 +31,25 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use cardiomech::study::Config;
 
+/// The `--kernel` flag of the commands that read a configuration (`init`, `run`,
+/// `sweep`).
+#[derive(clap::Args)]
+pub struct KernelFlag {
+    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
+    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
+    #[arg(long)]
+    kernel: Option<cardiomech::ionic::Kernel>,
+}
+
+impl KernelFlag {
+    /// Sets `[electrics] kernel` of `config` if the flag was given.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(kernel) = self.kernel {
+            config.electrics.kernel = kernel;
+        }
+    }
+}
+
 /// The configuration in `path`, or the defaults.
 pub fn load_config(path: Option<&Path>) -> cardiomech::Result<Config> {
     path.map_or_else(|| Ok(Config::default()), Config::from_toml_file)

@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 
-use cardiomech::ionic::Kernel;
 use cardiomech::real::Precision;
 use cardiomech::study::{ensure_run_fits, load_or_run_init, run_case, Origin, Restart, RunEvent};
 
@@ -22,10 +21,8 @@ pub struct Args {
     /// `[coupling] precision`, f64); the mechanics and the analysis stay f64.
     #[arg(long)]
     precision: Option<Precision>,
-    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
-    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
-    #[arg(long)]
-    kernel: Option<Kernel>,
+    #[command(flatten)]
+    kernel: super::KernelFlag,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -57,9 +54,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     if let Some(precision) = args.precision {
         config.coupling.precision = precision;
     }
-    if let Some(kernel) = args.kernel {
-        config.electrics.kernel = kernel;
-    }
+    args.kernel.apply(&mut config);
     let out = args.out.unwrap_or_else(|| {
         PathBuf::from(format!(
             "out/run_beta{}_gs{}",

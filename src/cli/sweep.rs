@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use cardiomech::ionic::Kernel;
 use cardiomech::real::Precision;
 use cardiomech::sweep::{
     self, report, ParamRange, RecomputeReason, Shard, Sweep, SweepEvent, SweepOptions, SweepPlan,
@@ -44,10 +43,8 @@ struct RunArgs {
     /// `[coupling] precision`, f64); the mechanics and the analysis stay f64.
     #[arg(long)]
     precision: Option<Precision>,
-    /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
-    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
-    #[arg(long)]
-    kernel: Option<Kernel>,
+    #[command(flatten)]
+    kernel: super::KernelFlag,
     /// TOML configuration (defaults: `cardiomech config --print-default`).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -100,9 +97,7 @@ fn run_sweep(args: RunArgs) -> cardiomech::Result<()> {
     if let Some(precision) = args.precision {
         config.coupling.precision = precision;
     }
-    if let Some(kernel) = args.kernel {
-        config.electrics.kernel = kernel;
-    }
+    args.kernel.apply(&mut config);
     let defaults = SweepOptions::default();
     let options = SweepOptions {
         shard: args.shard,

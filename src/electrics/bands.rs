@@ -52,10 +52,6 @@ use crate::real::Real;
 /// recent server cores, where the earlier 16384 spins cost 10–25 steps.)
 const SPIN_BUDGET: Duration = Duration::from_micros(5);
 
-/// Spins between two readings of the clock while waiting (a reading costs about two
-/// spins).
-const SPINS_PER_CLOCK_READ: u32 = 16;
-
 /// What a band computes: one step of its rows.
 pub(super) trait BandStep<T>: Sync {
     /// Advances the rows `j0..` of the band (as many as `rows.v_new` holds) by step
@@ -350,20 +346,15 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
     /// Waits until `target` band-steps are done (true) or a participant panicked: spins
     /// for [`SPIN_BUDGET`], then yields the core between checks.
     fn wait_for(&self, target: usize) -> bool {
-        let (mut spins, mut start, mut spinning) = (0u32, None, true);
+        let mut since = None;
         while self.done.load(Ordering::Acquire) < target {
             if self.panicked.load(Ordering::Acquire) {
                 return false;
             }
-            if !spinning {
+            if since.get_or_insert_with(Instant::now).elapsed() < SPIN_BUDGET {
+                std::hint::spin_loop();
+            } else {
                 std::thread::yield_now();
-                continue;
-            }
-            std::hint::spin_loop();
-            spins += 1;
-            if spins % SPINS_PER_CLOCK_READ == 0 {
-                let since = *start.get_or_insert_with(Instant::now);
-                spinning = since.elapsed() < SPIN_BUDGET;
             }
         }
         true
