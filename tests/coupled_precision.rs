@@ -33,11 +33,7 @@ fn run_of<T: Real>(
     intervals: u64,
     threads: usize,
 ) -> CoupledState {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    common::in_pool(threads, || {
         let mut stepper = stepper::<T>(config);
         let mut state = stepper.state_from(init.clone());
         stepper.run(&mut state, intervals, &mut []).unwrap();

@@ -341,11 +341,7 @@ fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
         .initial_state(&grid, &AlievPanfilov::default())
         .unwrap();
     let run = |threads: usize, single: bool| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        in_pool(threads, || {
             let st = stepper(grid, Scheme::SemiImplicit);
             if single {
                 let model = st.model().to_precision::<f32>();
@@ -431,11 +427,7 @@ fn every_kernel_variant_is_thread_count_independent_and_agrees_with_the_other() 
         .initial_state(&grid, &AlievPanfilov::default())
         .unwrap();
     let run = |kernel: Kernel, threads: usize, single: bool| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        in_pool(threads, || {
             let model = AlievPanfilov::default().with_kernel(kernel);
             let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
             if single {
