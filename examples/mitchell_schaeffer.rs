@@ -1,66 +1,14 @@
-//! A second ionic model, written only against the public `IonicModel` trait, run
-//! through the same tissue stepper as Aliev–Panfilov: a planar wave on a periodic
-//! strip, with its conduction velocity and action-potential duration measured.
-//!
-//! Mitchell–Schaeffer (Bull. Math. Biol. 65, 2003), dimensionless `v`, gate `h`:
-//!
-//! ```text
-//! dv/dt = h v^2 (1 - v) / tau_in - v / tau_out
-//! dh/dt = (1 - h) / tau_open   if v < v_gate,   -h / tau_close   otherwise
-//! ```
-//!
-//! Only `rates` is implemented, so the stepper uses the trait's default forward-Euler
-//! `step`. Run with `cargo run --release --example mitchell_schaeffer`.
+//! The library's second ionic model, Mitchell–Schaeffer (Bull. Math. Biol. 65, 2003;
+//! `cardiomech::ionic::MitchellSchaeffer`, dimensionless `v`, gate `h`), run through the
+//! same tissue stepper as Aliev–Panfilov: a planar wave on a periodic strip, with its
+//! conduction velocity and action-potential duration measured. The model implements
+//! only `rates`, so the stepper uses the trait's default forward-Euler `step`. Run with
+//! `cargo run --release --example mitchell_schaeffer`.
 
 use cardiomech::electrics::{NoSource, TissueState, TissueStepper};
 use cardiomech::fd::ConstantDiagonal;
-use cardiomech::ionic::{IonicModel, Scheme};
+use cardiomech::ionic::{MitchellSchaeffer, Scheme};
 use cardiomech::{Grid, Result};
-
-/// Mitchell–Schaeffer parameters (time in ms).
-struct MitchellSchaeffer {
-    tau_in: f64,
-    tau_out: f64,
-    tau_open: f64,
-    tau_close: f64,
-    v_gate: f64,
-}
-
-impl Default for MitchellSchaeffer {
-    fn default() -> Self {
-        Self {
-            tau_in: 0.3,
-            tau_out: 6.0,
-            tau_open: 120.0,
-            tau_close: 150.0,
-            v_gate: 0.13,
-        }
-    }
-}
-
-impl IonicModel for MitchellSchaeffer {
-    fn name(&self) -> &str {
-        "mitchell-schaeffer"
-    }
-
-    fn state_names(&self) -> &[&'static str] {
-        &["h"]
-    }
-
-    fn resting_state(&self) -> (f64, Vec<f64>) {
-        (0.0, vec![1.0])
-    }
-
-    fn rates(&self, v: f64, states: &[f64], dstates: &mut [f64]) -> f64 {
-        let h = states[0];
-        dstates[0] = if v < self.v_gate {
-            (1.0 - h) / self.tau_open
-        } else {
-            -h / self.tau_close
-        };
-        h * v * v * (1.0 - v) / self.tau_in - v / self.tau_out
-    }
-}
 
 fn main() -> Result<()> {
     // strip of 400 x 4 nodes, h = 0.1 mm, D = 0.1 mm^2/ms

@@ -19,12 +19,18 @@
 //! | [`kinematics`] | `F = Fe Fo`, activation laws |
 //! | [`constitutive`] | strain energies and the active-strain composition |
 //! | [`mechanics`] | the periodic quasi-static solver |
-//! | [`io`] | NPY, checkpoints, pictures |
+//! | [`fibres`] | fibre fields: uniform or one direction per node |
+//! | [`transfer`] | restriction and prolongation between the electrical and mechanics grids, the deformation at the electrical nodes |
+//! | [`conduction`] | the diffusion tensor in the deformed configuration |
+//! | [`coupled`] | the coupled stepper of any ionic model, strain energy, activation law and SAC, its observers |
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
+//! | [`study`] | configuration, the cached initial condition, one coupled case of any models (record, checkpoint, resume, outputs) |
 //! | [`sweep`] | the `(beta, Gs)` stability map: resumable, parallel, sharded |
+//! | [`io`] | NPY, checkpoints, pictures, VTK |
+//! | [`error`] | the crate's [`Error`] and its checks |
 //!
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 // Negated comparisons (`!(x > 0.0)`) are used on purpose: they are true for NaN, which is
 // how the crate rejects non-finite values in one test.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -39,9 +39,11 @@ pub mod appendix_a;
 pub mod cell;
 mod division_free;
 pub mod kernel;
+pub mod mitchell_schaeffer;
 
 pub use aliev_panfilov::AlievPanfilov;
 pub use kernel::Kernel;
+pub use mitchell_schaeffer::MitchellSchaeffer;
 
 /// Largest `|v|` or `|state|` a run accepts: the potential of the normalised models
 /// lives in about `[-0.3, 1.2]`, so a value beyond `1e3` (or a NaN) means the
@@ -192,12 +194,21 @@ pub fn explicit_euler_step<T: Real, M: IonicModel<T> + ?Sized>(
     v_new: &mut [T],
 ) {
     let ns = model.n_states();
-    let mut ds = vec![T::zero(); ns];
+    // the rates' scratch: on the stack for up to STACK_STATES states (no allocation per
+    // row and step), on the heap beyond
+    const STACK_STATES: usize = 16;
+    let (mut stack, mut heap) = ([T::zero(); STACK_STATES], Vec::new());
+    let ds: &mut [T] = if ns <= STACK_STATES {
+        &mut stack[..ns]
+    } else {
+        heap.resize(ns, T::zero());
+        &mut heap
+    };
     for (c, ((&vc, &src), vn)) in v.iter().zip(source).zip(v_new.iter_mut()).enumerate() {
         let s = &mut states[c * ns..(c + 1) * ns];
-        let fv = model.rates(vc, s, &mut ds);
+        let fv = model.rates(vc, s, ds);
         *vn = vc + dt * (fv + src);
-        for (si, &dsi) in s.iter_mut().zip(&ds) {
+        for (si, &dsi) in s.iter_mut().zip(ds.iter()) {
             *si += dt * dsi;
         }
     }

@@ -472,8 +472,8 @@ impl Sweep {
         create_dir(&case)?;
         simulation.write_cmax(&case)?;
         if options.pictures {
-            simulation.write_probes(&config, &case)?;
-            simulation.write_pictures(&config, &case)?;
+            simulation.write_probes(&case)?;
+            simulation.write_pictures(&case)?;
         }
         let record = PointRecord::new(&config, simulation.into_summary());
         store::write_point(&self.dir, point, &record)?;

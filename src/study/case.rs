@@ -1,0 +1,579 @@
+//! One coupled case of any model composition: run from an initial condition, recorded
+//! ([`RunRecorder`]), checkpointed and resumed bitwise, and written out (`cmax.csv`,
+//! `probes.csv`, pictures, VTK, `summary.json`).
+//!
+//! [`Case`] takes a built [`CoupledStepper`] — any [`IonicModel`], [`StrainEnergy`],
+//! [`ActivationLaw`] and stretch-activated current — and the [`CaseSettings`] that say
+//! how long it runs and what it records; [`run_case_with`] is the whole of
+//! `cardiomech run` for it. The paper's case is one instance ([`super::run_case`]).
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{AnalysisConfig, AnalysisSummary, CmaxTrace};
+use crate::constitutive::StrainEnergy;
+use crate::coupled::{CoupledState, CoupledStepper, Observer, Sample, Timings};
+use crate::electrics::tissue::TissueState;
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::host::Cpu;
+use crate::io::{self, Checkpoint, Metadata};
+use crate::ionic::{IonicModel, Kernel};
+use crate::kinematics::ActivationLaw;
+use crate::real::Real;
+use crate::transfer::Deformation;
+
+use super::outputs::{self, create_dir, write_json, write_probes};
+use super::{Config, Output, RunRecorder};
+
+/// Name of the restart checkpoint of a run in its output directory.
+pub const RUN_CHECKPOINT: &str = "checkpoint.chk";
+
+/// What a coupled case records and writes besides its models: the length of the run,
+/// the analysis, the outputs, the labels of its summary, and the text that identifies
+/// it in its checkpoints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseSettings {
+    /// Length of the coupled run after the initial condition (time units; rounded to
+    /// whole mechanics intervals).
+    pub t_end: f64,
+    /// End the run early once the activity has stayed extinct this long
+    /// (`f64::INFINITY`: never; see [`super::Coupling::stop_after_extinction`]).
+    pub stop_after_extinction: f64,
+    /// The correlation analysis of `Cmax(t)`.
+    pub analysis: AnalysisConfig,
+    /// Probes, picture options and the checkpoint interval.
+    pub output: Output,
+    /// Contraction ratio reported in the summary and the `Cmax` plot's title.
+    pub beta: f64,
+    /// SAC conductance reported likewise.
+    pub gs: f64,
+    /// Identifies the case's configuration in its checkpoints: a checkpoint is resumed
+    /// only by a case with the same identity (and the same initial condition and ionic
+    /// model name). For a case of your own models, put their parameters in it.
+    pub identity: String,
+    /// The Aliev–Panfilov kernel variant reported in the summary (`None` for other
+    /// models).
+    pub kernel: Option<Kernel>,
+}
+
+impl CaseSettings {
+    /// The settings of the paper's case of `config`: `[coupling]` `t_end`,
+    /// `stop_after_extinction`, `beta` and `gs`, `[analysis]`, `[output]`, the resolved
+    /// configuration's TOML as identity ([`Config::resolved`]) and its resolved kernel.
+    pub fn from_config(config: &Config) -> Self {
+        let coupling = &config.coupling;
+        Self {
+            t_end: coupling.t_end,
+            stop_after_extinction: coupling.stop_after_extinction,
+            analysis: config.analysis,
+            output: config.output.clone(),
+            beta: coupling.beta,
+            gs: coupling.gs,
+            identity: config.resolved().to_toml(),
+            kernel: Some(config.electrics.kernel.resolve()),
+        }
+    }
+
+    /// Checks the settings for a run on the electrical `grid` with mechanics solves
+    /// every `mechanics_dt`: `t_end` positive and at least one interval long (rounded),
+    /// `stop_after_extinction >= 0`, the probes inside the grid.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the key.
+    pub fn validate(&self, grid: &Grid, mechanics_dt: f64) -> Result<()> {
+        crate::error::ensure_positive("t_end", self.t_end)?;
+        if self.stop_after_extinction.is_nan() || self.stop_after_extinction < 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "stop_after_extinction",
+                value: self.stop_after_extinction,
+                reason: "must be >= 0 (inf: never stop early)",
+            });
+        }
+        if self.intervals(mechanics_dt) < 1 {
+            return Err(Error::InvalidParameter {
+                name: "t_end",
+                value: self.t_end,
+                reason: "shorter than half a mechanics interval ([coupling] mechanics_interval x [electrics] dt): the run would simulate nothing",
+            });
+        }
+        self.output.validate(grid)
+    }
+
+    /// Mechanics intervals of the run: `t_end / mechanics_dt`, rounded.
+    pub fn intervals(&self, mechanics_dt: f64) -> u64 {
+        (self.t_end / mechanics_dt).round() as u64
+    }
+}
+
+/// What `run` reports (`summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// `beta`.
+    pub beta: f64,
+    /// `Gs`.
+    pub gs: f64,
+    /// The analysis (correlation definition, indicators, classification).
+    #[serde(flatten)]
+    pub analysis: AnalysisSummary,
+    /// Largest `max |J - 1|` over the run.
+    pub max_abs_j_minus_1: f64,
+    /// Mean over the run of the spatial mean of `|J - 1|`.
+    pub mean_abs_j_minus_1: f64,
+    /// Mean Newton iterations per mechanics solve.
+    pub newton_iterations_mean: f64,
+    /// Mechanics intervals run.
+    pub intervals: u64,
+    /// Whether the run ended before `t_end` because the activity had stayed extinct
+    /// for `[coupling] stop_after_extinction` (the `Cmax` series, the probes and the
+    /// `|J - 1|` and Newton statistics then end there too).
+    #[serde(default)]
+    pub stopped_early: bool,
+    /// Wall time per part (seconds).
+    pub timings: Timings,
+    /// Total wall time (seconds).
+    pub seconds: f64,
+    /// The Aliev–Panfilov kernel variant that ran (absent for other models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<Kernel>,
+    /// The CPU the run (or its last part, after a resume) ran on (brand string).
+    #[serde(default)]
+    pub cpu: String,
+}
+
+/// How [`run_case_with`] treats a checkpoint left in its output directory by an
+/// earlier, interrupted run of the same case.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Restart {
+    /// Continue from `checkpoint.chk` if it was written for the same configuration and
+    /// initial condition and reads back intact; otherwise start over.
+    #[default]
+    Resume,
+    /// Start from the initial condition whatever is there.
+    Fresh,
+}
+
+/// Where [`run_case_with`] started from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Origin {
+    /// From the initial condition: no checkpoint.
+    Initial,
+    /// From the checkpoint, at time `t` after `intervals` mechanics intervals.
+    Resumed {
+        /// Mechanics intervals already done.
+        intervals: u64,
+        /// Time of the checkpoint.
+        t: f64,
+    },
+    /// From the initial condition: a checkpoint was there but not used, for the reason
+    /// given (another configuration or initial condition, a corrupt file, or
+    /// [`Restart::Fresh`]).
+    Discarded(String),
+}
+
+/// What [`run_case_with`] reports while it runs.
+#[derive(Clone, Copy, Debug)]
+pub enum RunEvent<'a> {
+    /// Before the first interval: where the run starts from.
+    Started {
+        /// The restart checkpoint.
+        checkpoint: &'a Path,
+        /// Whether it was used.
+        origin: &'a Origin,
+    },
+    /// After each mechanics interval.
+    Progress {
+        /// Intervals done.
+        done: u64,
+        /// Intervals of the whole run.
+        total: u64,
+    },
+}
+
+/// Runs one coupled case of the stepper that `build` makes, from `init` (its time is
+/// reset to 0), and writes into `out`: `cmax.csv`, `summary.json`, `probes.csv`,
+/// `cmax.png`, `v_peak_*.png`, `v_end.png`, `w_end.png` (the first ionic state),
+/// `deformed_grid.png`, `fields_end.vts`, and every `[output] checkpoint_every`
+/// intervals the restart checkpoint `checkpoint.chk` ([`RUN_CHECKPOINT`]).
+///
+/// With [`Restart::Resume`] a checkpoint of the same case (same
+/// [`CaseSettings::identity`], initial condition and ionic model) is continued from,
+/// and the outputs are bitwise those of an uninterrupted run (wall times aside): the
+/// checkpoint holds the coupled state and everything recorded so far (the `Cmax`
+/// series, the probe rows, the `|J - 1|` and Newton statistics, the maps at the `Cmax`
+/// peaks, the time spent). `build` is called once, or twice when a checkpoint is found
+/// unusable. `events` first gets [`RunEvent::Started`], then a [`RunEvent::Progress`]
+/// per interval.
+///
+/// # Errors
+/// Invalid settings; errors of `build`; numerical errors of the coupled stepper
+/// (blow-up, non-convergence, inverted elements); I/O errors.
+pub fn run_case_with<T, M, E, A>(
+    build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
+    settings: &CaseSettings,
+    init: TissueState,
+    out: &Path,
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
+) -> Result<RunSummary>
+where
+    T: Real,
+    M: IonicModel<T>,
+    E: StrainEnergy,
+    A: ActivationLaw,
+{
+    create_dir(out)?;
+    let start = Instant::now();
+    let checkpoint = out.join(RUN_CHECKPOINT);
+    let mut fresh = |init| Case::new(build()?, init, settings.clone(), true);
+    let (case, origin) = match (restart, checkpoint.exists()) {
+        (_, false) => (fresh(init)?, Origin::Initial),
+        (Restart::Fresh, true) => (
+            fresh(init)?,
+            Origin::Discarded("a fresh start was asked for".into()),
+        ),
+        (Restart::Resume, true) => {
+            let mut case = fresh(init.clone())?;
+            match case.resume(&checkpoint) {
+                Ok(()) => {
+                    let origin = Origin::Resumed {
+                        intervals: case.state.intervals,
+                        t: case.state.tissue.t(),
+                    };
+                    (case, origin)
+                }
+                Err(reason) => (fresh(init)?, Origin::Discarded(reason)),
+            }
+        }
+    };
+    events(RunEvent::Started {
+        checkpoint: &checkpoint,
+        origin: &origin,
+    });
+    let simulation = case.run(Some(&checkpoint), &mut |done, total| {
+        events(RunEvent::Progress { done, total })
+    })?;
+    simulation.write_all(out)?;
+    let mut summary = simulation.into_summary();
+    summary.seconds = start.elapsed().as_secs_f64();
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// A coupled case ready to run, with the electrical fields in `T`: a stepper of any
+/// models, its state (from the initial condition, or resumed from a checkpoint), and
+/// its [`RunRecorder`].
+pub struct Case<M, E, A, T: Real = f64> {
+    settings: CaseSettings,
+    stepper: CoupledStepper<M, E, A, T>,
+    state: CoupledState,
+    recorder: RunRecorder,
+    /// Intervals of the whole run.
+    intervals: u64,
+    /// Time spent before a resume.
+    earlier: Timings,
+    /// Identifies the initial condition in the checkpoints (`extra.initial_condition`).
+    init_fingerprint: serde_json::Value,
+    start: Instant,
+}
+
+impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A, T> {
+    /// A case of `stepper` from the electrical state `init` (its time is reset to 0;
+    /// the tissue at rest mechanically), recorded as `settings` say, keeping the maps at
+    /// the `Cmax` peaks for the pictures if `peak_frames`.
+    ///
+    /// # Errors
+    /// Invalid settings ([`CaseSettings::validate`]); an `init` that does not fit the
+    /// stepper's grid or model.
+    pub fn new(
+        stepper: CoupledStepper<M, E, A, T>,
+        init: TissueState,
+        settings: CaseSettings,
+        peak_frames: bool,
+    ) -> Result<Self> {
+        let start = Instant::now();
+        let mechanics_dt = stepper.stepping().mechanics_dt();
+        settings.validate(stepper.grid(), mechanics_dt)?;
+        let (nodes, n_states) = (stepper.grid().len(), stepper.ionic().n_states());
+        crate::error::ensure_counts([
+            ("the initial condition's v", nodes, init.v().len()),
+            (
+                "the initial condition's ionic states",
+                nodes * n_states,
+                init.states().len(),
+            ),
+        ])?;
+        let init_fingerprint = serde_json::json!({
+            "v": format!("{:016x}", io::checkpoint::fingerprint(init.v())),
+            "states": format!("{:016x}", io::checkpoint::fingerprint(init.states())),
+        });
+        let mut init = init;
+        init.set_t(0.0);
+        let state = stepper.state_from(init);
+        let intervals = settings.intervals(mechanics_dt);
+        let recorder = RunRecorder::new(
+            stepper.grid(),
+            state.tissue.v(),
+            &settings,
+            intervals,
+            peak_frames,
+        )?;
+        Ok(Self {
+            settings,
+            stepper,
+            state,
+            recorder,
+            intervals,
+            earlier: Timings::default(),
+            init_fingerprint,
+            start,
+        })
+    }
+
+    /// The state the case continues from.
+    pub fn state(&self) -> &CoupledState {
+        &self.state
+    }
+
+    /// The metadata of this case's checkpoints (time and step are the state's).
+    fn metadata(&self) -> Metadata {
+        Metadata::new(self.stepper.ionic().name(), *self.stepper.grid(), 0.0, 0)
+            .with_config(self.settings.identity.clone())
+            .with_extra(serde_json::json!({ "initial_condition": self.init_fingerprint }))
+    }
+
+    /// Continues from the checkpoint at `path` if it belongs to this case (same
+    /// identity, initial condition and ionic model, and at most the run's intervals
+    /// done); otherwise says why not, and the case is then unusable: build a new one.
+    ///
+    /// # Errors
+    /// The reason the checkpoint was not used, as a sentence.
+    pub fn resume(&mut self, path: &Path) -> std::result::Result<(), String> {
+        let chk = Checkpoint::read(path).map_err(|e| e.to_string())?;
+        let expected = self.metadata();
+        if chk.meta.config != expected.config {
+            return Err("it was written for another configuration".into());
+        }
+        if chk.meta.extra != expected.extra {
+            return Err("it was written from another initial condition".into());
+        }
+        if chk.meta.model != expected.model {
+            return Err(format!(
+                "it was written for the ionic model {}, not {}",
+                chk.meta.model, expected.model
+            ));
+        }
+        let decoded = CoupledState::from_checkpoint(
+            &chk,
+            self.stepper.grid(),
+            self.stepper.mechanics_grid(),
+            self.stepper.ionic(),
+        )
+        .and_then(|state| {
+            if state.intervals > self.intervals {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "{} intervals done, more than the run's {}",
+                        state.intervals, self.intervals
+                    ),
+                ));
+            }
+            self.stepper.resume(&state)?;
+            self.earlier = self.recorder.restore(&chk, path, &state)?;
+            Ok(state)
+        });
+        self.state = decoded.map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    /// Runs the remaining intervals, checkpointing to `checkpoint` (if given) every
+    /// `[output] checkpoint_every` intervals; `progress(done, total)` is called after
+    /// every interval.
+    ///
+    /// # Errors
+    /// Numerical errors of the stepper, I/O errors of the checkpoints.
+    pub fn run(
+        mut self,
+        checkpoint: Option<&Path>,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Simulation> {
+        let mut checkpoints = CheckpointObserver {
+            meta: self.metadata(),
+            recorder: &mut self.recorder,
+            path: checkpoint,
+            every: self.settings.output.checkpoint_every,
+            earlier: self.earlier,
+        };
+        let mut reporter = ProgressObserver {
+            total: self.intervals,
+            progress,
+        };
+        let stopped_early = self.stepper.run(
+            &mut self.state,
+            self.intervals,
+            &mut [&mut checkpoints, &mut reporter],
+        )?;
+        let recorder = self.recorder;
+        let mut timings = self.earlier;
+        timings += *self.stepper.timings();
+        let summary = RunSummary {
+            beta: self.settings.beta,
+            gs: self.settings.gs,
+            analysis: recorder.trace().summary()?,
+            max_abs_j_minus_1: recorder.max_abs_j_minus_1(),
+            mean_abs_j_minus_1: recorder.mean_abs_j_minus_1(),
+            newton_iterations_mean: recorder.newton_iterations_mean(),
+            intervals: self.state.intervals,
+            stopped_early,
+            timings,
+            seconds: self.start.elapsed().as_secs_f64(),
+            kernel: self.settings.kernel,
+            cpu: Cpu::host().model_name.clone(),
+        };
+        Ok(Simulation {
+            grid: *self.stepper.grid(),
+            mechanics_grid: *self.stepper.mechanics_grid(),
+            deformation: self.stepper.deformation().clone(),
+            state: self.state,
+            recorder,
+            summary,
+            settings: self.settings,
+        })
+    }
+}
+
+/// A finished coupled case: the final state and deformation, the recorded series and
+/// the summary, before anything is written (see [`Case::run`]).
+pub struct Simulation {
+    pub(super) grid: Grid,
+    pub(super) mechanics_grid: Grid,
+    /// The deformation of the last interval at the electrical nodes.
+    pub(super) deformation: Deformation,
+    pub(super) state: CoupledState,
+    pub(super) recorder: RunRecorder,
+    pub(super) summary: RunSummary,
+    settings: CaseSettings,
+}
+
+impl Simulation {
+    /// The summary (`seconds`: the wall time of the simulation).
+    pub fn summary(&self) -> &RunSummary {
+        &self.summary
+    }
+
+    /// The recorded `Cmax(t)` series.
+    pub fn trace(&self) -> &CmaxTrace {
+        self.recorder.trace()
+    }
+
+    /// The recorder (probes, statistics, peak frames).
+    pub fn recorder(&self) -> &RunRecorder {
+        &self.recorder
+    }
+
+    /// The final state.
+    pub fn state(&self) -> &CoupledState {
+        &self.state
+    }
+
+    /// The settings the case ran with.
+    pub fn settings(&self) -> &CaseSettings {
+        &self.settings
+    }
+
+    /// The summary, consuming the simulation.
+    pub fn into_summary(self) -> RunSummary {
+        self.summary
+    }
+
+    /// Writes `out/cmax.csv` (see [`CmaxTrace::write_csv`]).
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write_cmax(&self, out: &Path) -> Result<()> {
+        self.recorder.trace().write_csv(out.join("cmax.csv"))
+    }
+
+    /// Writes `out/probes.csv`: `t` and `v`, `w` (the first ionic state) at each probe,
+    /// per interval.
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write_probes(&self, out: &Path) -> Result<()> {
+        write_probes(
+            &out.join("probes.csv"),
+            &self.settings.output.probes,
+            self.recorder.probe_rows(),
+        )
+    }
+
+    /// Writes the pictures into `out`: `cmax.png`, `v_peak_*.png` (only if the peak
+    /// frames were kept), `v_end.png`, `w_end.png`, `deformed_grid.png`,
+    /// `fields_end.vts`.
+    ///
+    /// # Errors
+    /// Drawing or I/O errors.
+    pub fn write_pictures(&self, out: &Path) -> Result<()> {
+        outputs::write_pictures(self, out)
+    }
+
+    /// [`Simulation::write_cmax`], [`Simulation::write_probes`] and
+    /// [`Simulation::write_pictures`] into `out`.
+    ///
+    /// # Errors
+    /// As those.
+    pub fn write_all(&self, out: &Path) -> Result<()> {
+        self.write_cmax(out)?;
+        self.write_probes(out)?;
+        self.write_pictures(out)
+    }
+}
+
+/// Calls `progress(done, total)` after every interval.
+struct ProgressObserver<'a> {
+    total: u64,
+    progress: &'a mut dyn FnMut(u64, u64),
+}
+
+impl Observer for ProgressObserver<'_> {
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
+        (self.progress)(sample.state.intervals, self.total);
+        Ok(())
+    }
+}
+
+/// Feeds the recorder, then every `every` intervals writes the state and what the
+/// recorder holds to `path`.
+struct CheckpointObserver<'a> {
+    recorder: &'a mut RunRecorder,
+    path: Option<&'a Path>,
+    every: u64,
+    meta: Metadata,
+    /// Time spent before a resume.
+    earlier: Timings,
+}
+
+impl Observer for CheckpointObserver<'_> {
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
+        self.recorder.observe(sample)?;
+        let state = sample.state;
+        let Some(path) = self.path else {
+            return Ok(());
+        };
+        if self.every == 0 || !state.intervals.is_multiple_of(self.every) {
+            return Ok(());
+        }
+        let mut timings = self.earlier;
+        timings += *sample.timings;
+        self.recorder
+            .save(state.to_checkpoint(self.meta.clone()), &timings)
+            .write(path)
+    }
+
+    fn wants_stop(&self) -> bool {
+        self.recorder.wants_stop()
+    }
+}

@@ -1,0 +1,41 @@
+//! The paper's study — and any other composition of models — as library calls: one
+//! configuration for everything, the cached rigid initial condition (`cardiomech init`),
+//! and one coupled case with its standard outputs (`cardiomech run`). The CLI is a thin
+//! layer over these functions, so a Rust program (or the sweep) gets exactly the same
+//! results.
+//!
+//! | module | concept |
+//! |---|---|
+//! | `config` | [`Config`]: the TOML configuration of a study |
+//! | `prerun` | the cached rigid initial condition: [`run_init`], [`load_or_run_init`] |
+//! | `case` | one coupled case of any models: [`Case`], [`CaseSettings`], [`run_case_with`] |
+//! | `recorder` | [`RunRecorder`]: the `Cmax`, probe and area-change recording, checkpointable |
+//! | `outputs` | the files: pictures, probes, VTK, JSON, state checkpoints |
+//! | `paper` | the paper's case built from a [`Config`]: [`run_case`], [`simulate`] |
+//!
+//! A case of your own models: build a [`crate::coupled::CoupledStepper`] of them and
+//! hand it to [`run_case_with`] (or [`Case::new`] and [`Case::run`]) with
+//! [`CaseSettings`]; it records, checkpoints, resumes and writes exactly as the paper's
+//! case does.
+
+mod case;
+mod config;
+mod outputs;
+mod paper;
+mod prerun;
+mod recorder;
+
+pub use case::{
+    run_case_with, Case, CaseSettings, Origin, Restart, RunEvent, RunSummary, Simulation,
+    RUN_CHECKPOINT,
+};
+pub use config::{Config, Coupling, Output};
+pub use outputs::{nearest_node, plot_cmax, read_coupled_state, write_checkpoint};
+pub use paper::{
+    ensure_run_fits, paper_stepper, paper_stepper_in, run_case, simulate, PaperStepper,
+    SimulateOptions, RUN_BYTES_PER_NODE,
+};
+pub use prerun::{
+    load_or_run_init, run_init, InitSummary, INIT_BYTES_PER_NODE, INIT_STATE, OTHER_CONFIGURATIONS,
+};
+pub use recorder::RunRecorder;

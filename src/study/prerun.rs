@@ -1,0 +1,194 @@
+//! The cached rigid initial condition (`cardiomech init`): the pre-run of `[electrics]`,
+//! the spiral it leaves measured, and one cache per configuration.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
+use crate::electrics::tissue::{TissueState, TissueStepper};
+use crate::error::Result;
+use crate::fd::ConstantDiagonal;
+use crate::host::{self, Cpu};
+use crate::io::{self, Checkpoint, Metadata};
+use crate::ionic::{AlievPanfilov, IonicModel, Kernel};
+use crate::real::{Precision, Real};
+
+use super::outputs::{create_dir, field_png, nearest_node, write_checkpoint, write_json};
+use super::Config;
+
+/// What `init` measures on the rigid spiral (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitSummary {
+    /// Time of the state (the pre-run's end).
+    pub t: f64,
+    /// Rotation period: mean interval between upstrokes (`v` crossing 0.5) at the probe
+    /// over a further window after the state (`None` if fewer than two).
+    pub period: Option<f64>,
+    /// Mean distance between wave fronts along X (length units).
+    pub wavelength_x: Option<f64>,
+    /// Mean distance between wave fronts along Y.
+    pub wavelength_y: Option<f64>,
+    /// Phase singularities `[X, Y]` of the `(v, w)` map.
+    pub tips: Vec<[f64; 2]>,
+    /// Their topological charges.
+    pub tip_charges: Vec<i32>,
+    /// Probe used for the period.
+    pub probe: [f64; 2],
+    /// Wall time of the pre-run (seconds).
+    pub seconds: f64,
+    /// The Aliev–Panfilov kernel variant that ran.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// The CPU it ran on (brand string).
+    #[serde(default)]
+    pub cpu: String,
+}
+
+/// Memory estimate of the rigid pre-run per electrical node (bytes), checked against the
+/// available memory before anything is allocated ([`host::ensure_memory`]): measured
+/// 115 bytes per node at 200² (peak resident set of `cardiomech init`, 10.4 MB, minus
+/// the 5.8 MB of a process that allocates nothing) and 64 at 400², doubled.
+pub const INIT_BYTES_PER_NODE: u64 = 256;
+
+/// Name of the initial-condition checkpoint in an `init` directory.
+pub const INIT_STATE: &str = "state.chk";
+/// Window after the pre-run used to measure the rotation period.
+const PERIOD_WINDOW: f64 = 150.0;
+
+/// Runs the rigid pre-run of `config.electrics`, measures the spiral, and writes into
+/// `out`: `state.chk` (checkpoint), `summary.json`, `v.png`, `w.png`.
+///
+/// # Errors
+/// Invalid configuration, numerical errors of the pre-run, or I/O errors.
+pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary)> {
+    config.validate()?;
+    let nodes = config.electrics.grid.len() as u64;
+    host::ensure_memory("init: [electrics.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
+    create_dir(out)?;
+    let start = Instant::now();
+    let prerun = &config.electrics;
+    let state = prerun.run()?;
+    let seconds = start.elapsed().as_secs_f64();
+    let grid = prerun.grid;
+    let summary = measure_spiral(config, &state, seconds)?;
+    let w = state.state_field(0);
+    write_checkpoint(
+        &out.join(INIT_STATE),
+        Metadata::new(prerun.model.name(), grid, state.t(), 0).with_config(config.init_key()),
+        &state,
+        None,
+    )?;
+    write_json(&out.join("summary.json"), &summary)?;
+    field_png(
+        &out.join("v.png"),
+        &grid,
+        state.v(),
+        &format!("v at t = {}", state.t()),
+    )?;
+    field_png(
+        &out.join("w.png"),
+        &grid,
+        &w,
+        &format!("w at t = {}", state.t()),
+    )?;
+    Ok((state, summary))
+}
+
+/// Folder of an `init` directory that holds the caches of other configurations, one
+/// subfolder per configuration named by the digest of its identity text.
+pub const OTHER_CONFIGURATIONS: &str = "by-config";
+
+/// The cached initial condition of `config` in `dir`, computed if missing, and never
+/// written over a cache of another configuration:
+///
+/// * `dir/state.chk` if it was made with the same `[electrics]` configuration (the
+///   kernel resolved, [`Config::resolved`]);
+/// * else `dir/by-config/<digest>/state.chk` ([`OTHER_CONFIGURATIONS`]; `<digest>` the 16
+///   hex digits of [`crate::io::checkpoint::digest`] of that configuration) if present;
+/// * else a fresh [`run_init`]: into `dir` if it holds no cache yet, otherwise into
+///   `dir/by-config/<digest>/`, so that the cache `dir` holds stays as it is.
+///
+/// # Errors
+/// As [`run_init`]; a corrupt cache file is an error (delete it to recompute).
+pub fn load_or_run_init(config: &Config, dir: &Path) -> Result<TissueState> {
+    let key = config.init_key();
+    let own = dir
+        .join(OTHER_CONFIGURATIONS)
+        .join(format!("{:016x}", io::checkpoint::digest(key.as_bytes())));
+    for candidate in [dir, own.as_path()] {
+        if let Some(state) = read_init_cache(config, &candidate.join(INIT_STATE), &key)? {
+            return Ok(state);
+        }
+    }
+    let target = if dir.join(INIT_STATE).exists() {
+        own.as_path()
+    } else {
+        dir
+    };
+    run_init(config, target).map(|(state, _)| state)
+}
+
+/// The initial condition in the checkpoint at `path` if it exists and was made with the
+/// identity text `key`.
+fn read_init_cache(config: &Config, path: &Path, key: &str) -> Result<Option<TissueState>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let chk = Checkpoint::read(path)?;
+    if chk.meta.config != key {
+        return Ok(None);
+    }
+    let grid = config.electrics.grid;
+    let v = chk.array_of_len("v", grid.len())?.to_vec();
+    let states = chk.array("states")?.to_vec();
+    let model = &config.electrics.model;
+    TissueState::from_fields(&grid, model, chk.meta.time, v, states).map(Some)
+}
+
+fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<InitSummary> {
+    let grid = config.electrics.grid;
+    let probe = config.output.probes.first().copied().unwrap_or([0.0, 0.0]);
+    let node = nearest_node(&grid, probe);
+    let prerun = &config.electrics;
+    let period = match prerun.precision {
+        Precision::F64 => probe_period(prerun.stepper_in::<f64>()?, state.clone(), node)?,
+        Precision::F32 => probe_period(prerun.stepper_in::<f32>()?, state.to_precision()?, node)?,
+    };
+    let lambda = wavelengths(&grid, state.v(), 0.5)?;
+    let mut singularities =
+        PhaseSingularities::try_new(grid, PhaseSingularities::DEFAULT_REFERENCE)?;
+    let tips = singularities
+        .detect(state.v(), &state.state_field(0))?
+        .to_vec();
+    Ok(InitSummary {
+        t: state.t(),
+        period,
+        wavelength_x: lambda.x,
+        wavelength_y: lambda.y,
+        tips: tips.iter().map(|t| t.position).collect(),
+        tip_charges: tips.iter().map(|t| t.charge).collect(),
+        probe,
+        seconds,
+        kernel: prerun.kernel.resolve(),
+        cpu: Cpu::host().model_name.clone(),
+    })
+}
+
+/// The rotation period at `node` over [`PERIOD_WINDOW`] after `window`, stepped in the
+/// pre-run's precision `T`.
+fn probe_period<T: Real>(
+    mut stepper: TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>,
+    mut window: TissueState<T>,
+    node: usize,
+) -> Result<Option<f64>> {
+    let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
+    upstrokes.push(window.t(), window.v()[node].widen())?;
+    let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
+    for _ in 0..steps {
+        stepper.step(&mut window)?;
+        upstrokes.push(window.t(), window.v()[node].widen())?;
+    }
+    Ok(upstrokes.period())
+}
