@@ -33,7 +33,10 @@ fn mechanics_interval(c: &mut Criterion) {
     coupled
         .run(&mut state, 5, &mut [])
         .expect("five coupled intervals");
-    let mut rigid = config.electrics.stepper().expect("rigid stepper");
+    let mut rigid = config
+        .electrics
+        .paper_stepper_in::<f64>()
+        .expect("rigid stepper");
     let steps = config.coupling.mechanics_interval;
     let before = *coupled.timings();
 

@@ -73,12 +73,12 @@ fn rigid_step(c: &mut Criterion) {
                 t_end: 40.0,
                 ..Prerun::default()
             };
-            let mut state = prerun.run().unwrap();
-            let mut stepper = prerun.stepper().unwrap();
+            let mut state = prerun.run_paper_in::<f64>().unwrap();
+            let mut stepper = prerun.paper_stepper_in::<f64>().unwrap();
             group.throughput(Throughput::Elements((n * n) as u64));
             if scheme == Scheme::SemiImplicit && n == 200 {
                 let mut state = state.to_precision::<f32>().unwrap();
-                let model = prerun.model.to_precision::<f32>();
+                let model = AlievPanfilov::default().to_precision::<f32>();
                 let diffusion = stepper.diffusion().to_precision::<f32>();
                 let mut stepper = TissueStepper::try_new(model, diffusion, scheme, 0.02).unwrap();
                 group.bench_function(BenchmarkId::new("semi-implicit-f32", n), |b| {
@@ -138,7 +138,7 @@ fn tensor_step(c: &mut Criterion) {
         ..Prerun::default()
     };
     let grid = prerun.grid;
-    let mut state = prerun.run().unwrap();
+    let mut state = prerun.run_paper_in::<f64>().unwrap();
     let f: Vec<[f64; 4]> = (0..grid.len())
         .map(|c| {
             let (i, j) = grid.ij(c);
@@ -158,7 +158,7 @@ fn tensor_step(c: &mut Criterion) {
         grid.ny(),
     );
     sac.update(&ic);
-    let model = prerun.model;
+    let model = AlievPanfilov::default();
     let mut stepper = TissueStepper::try_new(model, tensor, Scheme::SemiImplicit, 0.02).unwrap();
     let mut group = c.benchmark_group("tensor_step");
     group.throughput(Throughput::Elements(grid.len() as u64));
@@ -258,11 +258,11 @@ fn kernel_variants(c: &mut Criterion) {
         t_end: 40.0,
         ..Prerun::default()
     };
-    let state = prerun.run().unwrap();
+    let state = prerun.run_paper_in::<f64>().unwrap();
     let mut group = c.benchmark_group("kernel_variants");
     for kernel in [Kernel::DivisionFree, Kernel::Divide] {
         let config = Prerun { kernel, ..prerun };
-        let mut stepper = config.stepper_in::<f64>().unwrap();
+        let mut stepper = config.paper_stepper_in::<f64>().unwrap();
         let mut s = state.clone();
         bench_run(
             &mut group,
@@ -271,7 +271,7 @@ fn kernel_variants(c: &mut Criterion) {
             &mut s,
             &NoSource,
         );
-        let mut stepper = config.stepper_in::<f32>().unwrap();
+        let mut stepper = config.paper_stepper_in::<f32>().unwrap();
         let mut s = state.to_precision::<f32>().unwrap();
         bench_run(
             &mut group,

@@ -9,7 +9,7 @@
 //! keeps `gamma > -1` for every potential.
 
 use crate::constitutive::{Mat2, Vec2};
-use crate::error::{ensure_positive, Error, Result};
+use crate::error::{ensure_non_negative, Error, Result};
 
 /// `Fo = I + gamma n ⊗ n` (eq. (4)). `n` must be a unit vector.
 #[inline]
@@ -54,6 +54,18 @@ pub fn fibre_invariant(f: &Mat2, n: &Vec2) -> f64 {
 pub trait ActivationLaw: Send + Sync {
     /// `gamma(v)`.
     fn gamma(&self, v: f64) -> f64;
+
+    /// `gamma[k] = gamma(v[k])` for a whole field (the one place where the coupled run,
+    /// the mechanics problem and `cardiomech mech` evaluate the law).
+    ///
+    /// # Panics
+    /// If `v` and `gamma` differ in length.
+    fn gamma_field(&self, v: &[f64], gamma: &mut [f64]) {
+        assert_eq!(v.len(), gamma.len(), "gamma_field: lengths differ");
+        for (g, &vk) in gamma.iter_mut().zip(v) {
+            *g = self.gamma(vk);
+        }
+    }
 }
 
 /// The paper's linear law `gamma = -beta v` (eq. (15)).
@@ -61,6 +73,7 @@ pub trait ActivationLaw: Send + Sync {
 /// `gamma > -1` holds only while `beta v < 1`; for `v` in `[0, 1]` (the Aliev–Panfilov
 /// range) this needs `beta < 1`. [`SaturatingActivation`] has no such restriction.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LinearActivation {
     /// Contraction ratio `beta` (paper: 0.05 ... 0.45).
     pub beta: f64,
@@ -90,6 +103,7 @@ pub struct SaturatingActivation {
 
 /// Unchecked parameters of [`SaturatingActivation`], as read from a configuration.
 #[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 struct SaturatingActivationParams {
     beta: f64,
     gamma_max: f64,
@@ -107,10 +121,10 @@ impl SaturatingActivation {
     /// The law with initial slope `-beta` and saturation `-gamma_max`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] unless `beta > 0` (finite) and `0 < gamma_max < 1`
+    /// [`Error::InvalidParameter`] unless `beta >= 0` (finite) and `0 < gamma_max < 1`
     /// (which is what guarantees `gamma > -1` for every potential).
     pub fn try_new(beta: f64, gamma_max: f64) -> Result<Self> {
-        ensure_positive("beta", beta)?;
+        ensure_non_negative("beta", beta)?;
         if !(gamma_max > 0.0 && gamma_max < 1.0) {
             return Err(Error::InvalidParameter {
                 name: "gamma_max",

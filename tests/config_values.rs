@@ -11,8 +11,13 @@ use cardiomech::study::Config;
 fn bad_values_are_refused_with_the_key_name_when_read() {
     let dir = tempfile::tempdir().unwrap();
     for (text, key) in [
-        ("[coupling]\nbeta = nan\n", "beta"),
-        ("[coupling]\nbeta = inf\n", "beta"),
+        ("[activation]\nbeta = nan\n", "beta"),
+        ("[activation]\nbeta = inf\n", "beta"),
+        ("[sac]\ngs = -0.1\n", "gs"),
+        (
+            "[ionic]\nmodel = \"mitchell-schaeffer\"\ntau_in = -1.0\n",
+            "tau_in",
+        ),
         ("[output]\nprobes = [[1e9, 0.0]]\n", "[output] probes"),
         ("[output]\nprobes = [[nan, 0.0]]\n", "[output] probes"),
         ("[output]\nprobes = [[0.0, 100.0]]\n", "[output] probes"), // the end is outside

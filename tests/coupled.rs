@@ -28,12 +28,12 @@ fn run(fibres: FibreField) -> cardiomech::Result<(Vec<f64>, Vec<f64>)> {
     };
     let mut stepper = CoupledStepper::try_new(
         &setup,
-        config.electrics.model,
-        config.mechanics.material()?,
+        cardiomech::ionic::AlievPanfilov::default(),
+        cardiomech::constitutive::PaperMaterial::paper(),
         LinearActivation { beta: 0.25 },
         StretchActivatedCurrent::try_new(0.3, SacForm::Invariant)?,
     )?;
-    let mut state = stepper.state_from(config.electrics.run()?);
+    let mut state = stepper.state_from(cardiomech::study::prerun_state(&config)?);
     stepper.run(&mut state, 4, &mut [])?;
     Ok((state.tissue.v().to_vec(), state.displacement))
 }

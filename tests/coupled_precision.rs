@@ -14,8 +14,8 @@ use cardiomech::study::{self, Config, PaperStepper, SimulateOptions};
 /// The small tissue with a strong coupling (the tissue deforms, the SAC is on).
 fn config() -> Config {
     let mut config = common::small_config();
-    config.coupling.beta = 0.25;
-    config.coupling.gs = 0.3;
+    config.set_beta(0.25).unwrap();
+    config.set_gs(0.3);
     config
 }
 
@@ -60,7 +60,7 @@ fn all_f32(x: &[f64]) -> bool {
 
 #[test]
 fn f32_electrics_track_f64_hold_f32_values_and_do_not_depend_on_threads() {
-    let init = config().electrics.run().unwrap();
+    let init = cardiomech::study::prerun_state(&config()).unwrap();
     let reference = run::<f64>(&init, INTERVALS, 2);
     let one = run::<f32>(&init, INTERVALS, 1);
     let two = run::<f32>(&init, INTERVALS, 2);
@@ -97,7 +97,7 @@ fn f32_electrics_track_f64_hold_f32_values_and_do_not_depend_on_threads() {
 #[test]
 fn an_f32_coupled_state_restarts_bitwise_from_a_checkpoint() {
     let config = config();
-    let init = config.electrics.run().unwrap();
+    let init = cardiomech::study::prerun_state(&config).unwrap();
     let straight = run::<f32>(&init, INTERVALS, 2);
     let half = run::<f32>(&init, INTERVALS / 2, 2);
     let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
@@ -146,7 +146,7 @@ fn the_precision_key_selects_f32_and_is_left_out_when_f64() {
     assert!(parsed.to_toml().contains("precision = \"f32\""));
 
     config.coupling.t_end = 40.0;
-    let init = config.electrics.run().unwrap();
+    let init = cardiomech::study::prerun_state(&config).unwrap();
     let simulate = |config: &Config| {
         study::simulate(
             config,
@@ -177,12 +177,12 @@ fn the_precision_key_selects_f32_and_is_left_out_when_f64() {
 #[test]
 fn coupled_runs_on_several_bands_do_not_depend_on_threads() {
     let mut config = common::multi_band_config();
-    config.coupling.beta = 0.25;
-    config.coupling.gs = 0.3;
+    config.set_beta(0.25).unwrap();
+    config.set_gs(0.3);
     let [one, two] = common::band_layouts(&config);
     assert_ne!(one, two, "1 and 2 threads split the rows differently");
     assert!(one.1 > 1 && two.1 > 1, "several bands: {one:?} {two:?}");
-    let init = config.electrics.run().unwrap();
+    let init = cardiomech::study::prerun_state(&config).unwrap();
     for single in [false, true] {
         let run = |threads| match single {
             false => run_of::<f64>(&config, &init, 4, threads),

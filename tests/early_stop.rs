@@ -9,15 +9,15 @@ use cardiomech::study::{self, Config, SimulateOptions, Simulation};
 /// A strongly coupled case on the small tissue whose spiral pair dies out early.
 fn dying_config(stop_after_extinction: f64) -> Config {
     let mut config = common::small_config();
-    config.coupling.beta = 0.45;
-    config.coupling.gs = 0.5;
+    config.set_beta(0.45).unwrap();
+    config.set_gs(0.5);
     config.coupling.t_end = 200.0;
     config.coupling.stop_after_extinction = stop_after_extinction;
     config
 }
 
 fn init() -> TissueState {
-    dying_config(f64::INFINITY).electrics.run().unwrap()
+    cardiomech::study::prerun_state(&dying_config(f64::INFINITY)).unwrap()
 }
 
 fn simulate(config: &Config, init: &TissueState) -> Simulation {
@@ -61,7 +61,7 @@ fn a_run_that_stays_alive_is_not_stopped() {
     let mut config = common::small_config();
     config.coupling.t_end = 60.0;
     config.coupling.stop_after_extinction = 0.0;
-    let run = simulate(&config, &config.electrics.run().unwrap());
+    let run = simulate(&config, &cardiomech::study::prerun_state(&config).unwrap());
     assert!(run.summary().analysis.indicators.vanish_time.is_none());
     assert!(!run.summary().stopped_early);
     assert_eq!(run.summary().intervals, 60);

@@ -14,13 +14,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use cardiomech::constitutive::{PaperMaterial, Vec2};
-use cardiomech::coupled::{
-    CoupledSetup, CoupledState, CoupledStepper, IntervalReport, Observer, Sample, Stepping,
-    StretchActivatedCurrent,
-};
+use cardiomech::constitutive::PaperMaterial;
+use cardiomech::coupled::{CoupledState, CoupledStepper, IntervalReport, Observer, Sample};
 use cardiomech::electrics::TissueState;
-use cardiomech::fibres::FibreField;
 use cardiomech::ionic::AlievPanfilov;
 use cardiomech::kinematics::{ActivationLaw, LinearActivation};
 use cardiomech::study::{self, Config, PaperStepper};
@@ -30,14 +26,14 @@ const INTERVALS: u64 = 10;
 
 fn config() -> Config {
     let mut config = common::small_config();
-    config.coupling.beta = 0.2;
-    config.coupling.gs = 0.3;
+    config.set_beta(0.2).unwrap();
+    config.set_gs(0.3);
     config
 }
 
 fn init() -> &'static TissueState {
     static INIT: OnceLock<TissueState> = OnceLock::new();
-    INIT.get_or_init(|| config().electrics.run().unwrap())
+    INIT.get_or_init(|| cardiomech::study::prerun_state(&config()).unwrap())
 }
 
 fn bits(x: &[f64]) -> Vec<u64> {
@@ -352,37 +348,20 @@ impl ActivationLaw for FailingActivation {
 /// run.
 fn stepper_failing_at(k: usize) -> CoupledStepper<AlievPanfilov, PaperMaterial, FailingActivation> {
     let config = config();
-    let cfg = &config.coupling;
-    let setup = CoupledSetup {
-        grid: config.electrics.grid,
-        spacing: config.mechanics.spacing,
-        conductivity: cfg.conductivity,
-        fibres: FibreField::uniform(Vec2::new(cfg.fibre[0], cfg.fibre[1])).unwrap(),
-        stepping: Stepping {
-            dt: config.electrics.dt,
-            mechanics_interval: cfg.mechanics_interval,
-            scheme: config.electrics.scheme,
-        },
-        newton: config.mechanics.newton_options(),
-    };
     let nodes = config
         .mechanics
         .mechanics_grid(&config.electrics.grid)
         .unwrap()
         .len();
     let activation = FailingActivation {
-        law: LinearActivation { beta: cfg.beta },
+        law: LinearActivation {
+            beta: config.beta(),
+        },
         calls: AtomicUsize::new(0),
         limit: k * nodes,
     };
-    CoupledStepper::try_new(
-        &setup,
-        config.electrics.model_in(),
-        config.mechanics.material().unwrap(),
-        activation,
-        StretchActivatedCurrent::try_new(cfg.gs, cfg.sac).unwrap(),
-    )
-    .unwrap()
+    let model = AlievPanfilov::default().configured_in(config.electrics.kernel);
+    study::coupled_stepper(&config, model, PaperMaterial::paper(), activation).unwrap()
 }
 
 #[test]

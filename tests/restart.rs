@@ -24,8 +24,8 @@ use cardiomech::Grid;
 /// The shared small tissue with this file's coupling settings.
 fn small_config() -> Config {
     let mut config = common::small_config();
-    config.coupling.beta = 0.2;
-    config.coupling.gs = 0.3;
+    config.set_beta(0.2).unwrap();
+    config.set_gs(0.3);
     config.output.checkpoint_every = 10;
     config
 }
@@ -223,7 +223,7 @@ fn run_command(config_file: &Path, out: &Path, extra: &[&str]) -> Command {
 fn write_config(dir: &Path, t_end: f64, gs: f64) -> PathBuf {
     let mut config = small_config();
     config.coupling.t_end = t_end;
-    config.coupling.gs = gs;
+    config.set_gs(gs);
     let file = dir.join("small.toml");
     std::fs::write(&file, config.to_toml()).unwrap();
     file

@@ -264,7 +264,7 @@ fn the_reference_sweep_writes_its_files() {
             .unwrap();
     assert_eq!(record.version, env!("CARGO_PKG_VERSION"));
     let config: Config = toml::from_str(&record.config).unwrap();
-    assert_eq!((config.coupling.beta, config.coupling.gs), (0.3, 0.2));
+    assert_eq!((config.beta(), config.gs()), (0.3, 0.2));
     // ... with the kernel resolved for the CPU that computed it
     assert_eq!(config.electrics, small_config().resolved().electrics);
     assert_ne!(config.electrics.kernel, cardiomech::ionic::Kernel::Auto);
@@ -381,7 +381,7 @@ fn stale_and_corrupt_records_are_recomputed() {
     let stale_path = store::point_path(&dir, &stale);
     let mut record: store::PointRecord =
         serde_json::from_slice(&std::fs::read(&stale_path).unwrap()).unwrap();
-    let mut other = plan.point_config(&stale);
+    let mut other = plan.point_config(&stale).unwrap();
     other.analysis.thresholds.prominence = 0.3;
     record.config = other.to_toml();
     std::fs::write(&stale_path, serde_json::to_vec(&record).unwrap()).unwrap();

@@ -306,7 +306,10 @@ fn prerun_config_parses_and_validates() {
     assert!(matches!(cfg.protocol, Protocol::Literal(_)));
     assert_eq!(cfg.dt, 0.02);
     let bad: Prerun = toml::from_str("dt = 0.5").unwrap();
-    assert!(matches!(bad.stepper(), Err(Error::UnstableTimeStep { .. })));
+    assert!(matches!(
+        bad.paper_stepper_in::<f64>(),
+        Err(Error::UnstableTimeStep { .. })
+    ));
 }
 
 /// The full rigid pre-run of SPEC §4 (200 x 200 to T = 600, 1.2e9 cell updates):
@@ -314,7 +317,7 @@ fn prerun_config_parses_and_validates() {
 #[test]
 #[ignore]
 fn broken_wave_persists_and_literal_dies_out_by_t600() {
-    let broken = Prerun::default().run().unwrap();
+    let broken = Prerun::default().run_paper_in::<f64>().unwrap();
     let max_v = broken.v().iter().copied().fold(f64::MIN, f64::max);
     let excited = broken.v().iter().filter(|&&v| v > 0.5).count();
     println!("broken wave at T = 600: max v {max_v}, excited nodes {excited}");
@@ -323,7 +326,7 @@ fn broken_wave_persists_and_literal_dies_out_by_t600() {
         protocol: Protocol::Literal(Literal::default()),
         ..Prerun::default()
     }
-    .run()
+    .run_paper_in::<f64>()
     .unwrap();
     let max_v = literal.v().iter().copied().fold(f64::MIN, f64::max);
     println!("literal at T = 600: max v {max_v}");
@@ -401,8 +404,19 @@ fn prerun_precision_key_selects_the_f32_path() {
         precision: Precision::F32,
         ..base
     };
-    let (s32, s64) = (single.run().unwrap(), base.run().unwrap());
-    assert_eq!(s32, base.run_in::<f32>().unwrap().to_precision().unwrap());
+    // the precision key is dispatched by the study's pre-run
+    let prerun = |electrics| {
+        cardiomech::study::prerun_state(&cardiomech::study::Config {
+            electrics,
+            ..Default::default()
+        })
+        .unwrap()
+    };
+    let (s32, s64) = (prerun(single), prerun(base));
+    assert_eq!(
+        s32,
+        base.run_paper_in::<f32>().unwrap().to_precision().unwrap()
+    );
     let dv = s32
         .v()
         .iter()
@@ -479,12 +493,15 @@ fn prerun_kernel_key_selects_the_variant() {
     for kernel in [Kernel::DivisionFree, Kernel::Divide] {
         let parsed: Prerun = toml::from_str(&format!("kernel = \"{kernel}\"")).unwrap();
         assert_eq!(parsed.kernel, kernel);
-        assert_eq!(parsed.model_in::<f64>().kernel(), kernel);
-        assert_eq!(parsed.model_in::<f32>().kernel(), kernel);
+        let stepper = parsed.paper_stepper_in::<f32>().unwrap();
+        assert_eq!(stepper.model().kernel(), kernel);
+        let stepper = parsed.paper_stepper_in::<f64>().unwrap();
+        assert_eq!(stepper.model().kernel(), kernel);
     }
     let auto = Prerun::default();
     assert_eq!(auto.kernel, Kernel::Auto);
-    assert_eq!(auto.model_in::<f64>().kernel(), Kernel::Auto.resolve());
+    let stepper = auto.paper_stepper_in::<f64>().unwrap();
+    assert_eq!(stepper.model().kernel(), Kernel::Auto.resolve());
     assert!(!toml::to_string(&auto).unwrap().contains("kernel"));
     let err = toml::from_str::<Prerun>("kernel = \"fastest\"").unwrap_err();
     assert!(err.to_string().contains("fastest"), "{err}");

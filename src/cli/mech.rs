@@ -2,25 +2,32 @@
 
 use std::path::{Path, PathBuf};
 
-use cardiomech::constitutive::PaperMaterial;
+use cardiomech::constitutive::{StrainEnergy, Vec2};
 use cardiomech::error::{ensure_non_negative, Error, Result};
 use cardiomech::grid::check_finite;
 use cardiomech::io::npy;
-use cardiomech::kinematics::{ActivationLaw, LinearActivation};
-use cardiomech::mechanics::{FibreField, MechanicsConfig, QuasiStatic};
+use cardiomech::kinematics::ActivationLaw;
+use cardiomech::mechanics::{FibreField, QuasiStatic};
+use cardiomech::study::{with_mechanics, Config, MechanicsVisitor};
+use cardiomech::transfer::Transfer;
 use cardiomech::Grid;
 
-/// Solve the quasi-static active-strain problem for a potential map.
+/// Solve the quasi-static active-strain problem for a potential map: `v` is restricted
+/// to the mechanics grid by the same full weighting as in `run` (not sampled at the
+/// nodes), `gamma = law(v)` with the configuration's `[activation]` law and `--beta`,
+/// and the `[material]` and `[mechanics]` of the configuration.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Potential map on the electrical grid, NPY float64/float32 of shape (ny, nx),
     /// `V[j, i] = v(X_i, Y_j)`, `X_i = -100 + i h` with `h = 200 / nx`.
     #[arg(long)]
     potential: PathBuf,
-    /// Contraction ratio beta of the activation law gamma = -beta v.
+    /// Contraction ratio beta of the activation law (`[activation]`, default linear:
+    /// gamma = -beta v).
     #[arg(long)]
     beta: f64,
-    /// TOML file with a `[mechanics]` table (mu, alpha, spacing, tolerances, ...).
+    /// TOML configuration: its `[material]`, `[activation]` (kind), `[mechanics]`
+    /// (spacing, tolerances) and `[coupling] fibre` are used.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Output directory.
@@ -29,23 +36,6 @@ pub struct Args {
     /// Displacement amplification of the deformed-grid picture.
     #[arg(long, default_value_t = 5.0)]
     amplify: f64,
-}
-
-/// The `[mechanics]` table of a configuration file (other tables are ignored).
-#[derive(serde::Deserialize, Default)]
-struct ConfigFile {
-    #[serde(default)]
-    mechanics: MechanicsConfig,
-}
-
-fn read_config(path: Option<&Path>) -> Result<MechanicsConfig> {
-    let Some(path) = path else {
-        return Ok(MechanicsConfig::default());
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let file: ConfigFile = toml::from_str(&text)
-        .map_err(|e| Error::Config(format!("{}: {}", path.display(), e.message())))?;
-    Ok(file.mechanics)
 }
 
 /// Reads the potential map and the electrical grid its shape implies.
@@ -65,52 +55,87 @@ fn read_potential(path: &Path) -> Result<(Grid, Vec<f64>)> {
     Ok((grid, array.data))
 }
 
-/// The potential at the mechanics nodes by injection, `v[s J, s I]` (temporary: the
-/// transfer module of the coupling will provide a restriction operator).
-fn restrict_by_injection(
-    electrical: &Grid,
-    v: &[f64],
-    mechanics: &Grid,
-    spacing: usize,
-) -> Vec<f64> {
-    let mut out = Vec::with_capacity(mechanics.len());
-    for j in 0..mechanics.ny() {
-        for i in 0..mechanics.nx() {
-            out.push(v[electrical.idx(spacing * i, spacing * j)]);
-        }
+/// The solved problem: what `mech` writes.
+struct Solved {
+    grid: Grid,
+    displacement: Vec<f64>,
+    report: cardiomech::mechanics::NewtonReport,
+    stats: cardiomech::mechanics::JacobianStats,
+}
+
+/// Solves the mechanics of the restricted potential with the configured material and
+/// activation law.
+struct Solve<'a> {
+    config: &'a Config,
+    grid: Grid,
+    v_coarse: Vec<f64>,
+}
+
+impl MechanicsVisitor for Solve<'_> {
+    type Output = Solved;
+
+    fn visit<E, A>(self, energy: E, law: A) -> Result<Solved>
+    where
+        E: StrainEnergy + Clone,
+        A: ActivationLaw + Clone,
+    {
+        let mut gamma = vec![0.0; self.v_coarse.len()];
+        law.gamma_field(&self.v_coarse, &mut gamma);
+        let [fx, fy] = self.config.coupling.fibre;
+        let fibres = FibreField::uniform(Vec2::new(fx, fy))?;
+        let options = self.config.mechanics.newton_options();
+        let mut mech = QuasiStatic::try_new(self.grid, energy, fibres, options)?;
+        mech.set_activation(&gamma)?;
+        let report = mech.solve()?.clone();
+        Ok(Solved {
+            grid: self.grid,
+            displacement: mech.displacement().to_vec(),
+            stats: mech.jacobian_stats(),
+            report,
+        })
     }
-    out
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     ensure_non_negative("beta", args.beta)?;
     ensure_non_negative("amplify", args.amplify)?;
-    let config = read_config(args.config.as_deref())?;
+    let mut config = super::load_config(args.config.as_deref())?;
+    config.set_beta(args.beta)?;
     let (electrical, v) = read_potential(&args.potential)?;
-    let grid = config.mechanics_grid(&electrical)?;
-    let law = LinearActivation { beta: args.beta };
-    let gamma: Vec<f64> = restrict_by_injection(&electrical, &v, &grid, config.spacing)
-        .into_iter()
-        .map(|v| law.gamma(v))
-        .collect();
-    let material: PaperMaterial = config.material()?;
-    let mut mech =
-        QuasiStatic::try_new(grid, material, FibreField::paper(), config.newton_options())?;
-    mech.set_activation(&gamma)?;
-    let report = mech.solve()?.clone();
-    let stats = mech.jacobian_stats();
+    let spacing = config.mechanics.spacing;
+    let grid = config.mechanics.mechanics_grid(&electrical)?;
+    let mut v_coarse = grid.zeros();
+    Transfer::with_defaults(electrical, spacing)?.restrict(&v, &mut v_coarse)?;
+    let solved = with_mechanics(
+        &config,
+        Solve {
+            config: &config,
+            grid,
+            v_coarse,
+        },
+    )?;
+    write(&args, &config, &solved)
+}
 
+/// Writes `displacement.npy`, `deformed_grid.png` and `summary.json`, and says so.
+fn write(args: &Args, config: &Config, solved: &Solved) -> Result<()> {
+    let Solved {
+        grid,
+        displacement,
+        report,
+        stats,
+    } = solved;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
     npy::write(
         args.out.join("displacement.npy"),
         &[grid.ny(), grid.nx(), 2],
-        mech.displacement(),
+        displacement,
     )?;
     cardiomech::io::plot::deformed_grid(
         args.out.join("deformed_grid.png"),
-        &grid,
-        mech.displacement(),
+        grid,
+        displacement,
         &cardiomech::io::plot::DeformedGridStyle {
             labels: cardiomech::io::Labels::titled(format!(
                 "deformed (x{}) over relaxed, beta = {}",
@@ -136,7 +161,12 @@ pub fn run(args: Args) -> Result<()> {
         "amplify": args.amplify,
         "mechanics_grid": [grid.ny(), grid.nx()],
         "spacing": grid.h(),
-        "config": config,
+        "restriction": "full weighting",
+        "config": {
+            "mechanics": config.mechanics,
+            "material": config.material,
+            "activation": config.activation,
+        },
     });
     let path = args.out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Config(e.to_string()))?;

@@ -43,10 +43,10 @@ pub struct Args {
 pub fn run(args: Args) -> cardiomech::Result<()> {
     let mut config = super::load_config(args.config.as_deref())?;
     if let Some(beta) = args.beta {
-        config.coupling.beta = beta;
+        config.set_beta(beta)?;
     }
     if let Some(gs) = args.gs {
-        config.coupling.gs = gs;
+        config.set_gs(gs);
     }
     if let Some(t_end) = args.t_end {
         config.coupling.t_end = t_end;
@@ -56,10 +56,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
     }
     args.kernel.apply(&mut config);
     let out = args.out.unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "out/run_beta{}_gs{}",
-            config.coupling.beta, config.coupling.gs
-        ))
+        PathBuf::from(format!("out/run_beta{}_gs{}", config.beta(), config.gs()))
     });
     ensure_run_fits(&config)?;
     let init = load_or_run_init(&config, &args.init)?;

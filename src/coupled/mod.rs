@@ -669,9 +669,7 @@ impl<E: StrainEnergy, A: ActivationLaw> MechanicsSolver<E, A> {
     fn solve(&mut self, transfer: &mut Transfer, state: &CoupledState) -> Result<Solved> {
         let start = Instant::now();
         transfer.restrict(state.tissue.v(), &mut self.v_coarse)?;
-        for (g, &v) in self.gamma.iter_mut().zip(&self.v_coarse) {
-            *g = self.activation.gamma(v);
-        }
+        self.activation.gamma_field(&self.v_coarse, &mut self.gamma);
         let restricted = Instant::now();
         self.mechanics.set_activation(&self.gamma)?;
         self.mechanics.set_displacement(&state.displacement)?;

@@ -5,7 +5,8 @@
 //!
 //! - [`SacForm::Invariant`] (the paper): `g = Gs (Ic - 1)` where `Ic > 1`, else 0;
 //! - [`SacForm::Stretch`] (Panfilov and co-workers): `g = Gs (lambda - 1)` where
-//!   `lambda = sqrt(Ic) > 1`, else 0.
+//!   `lambda = sqrt(Ic) > 1`, else 0;
+//! - [`SacForm::None`]: no current (`g = 0`), whatever `Gs`.
 //!
 //! Since `Ic - 1 ~ 2 (lambda - 1)`, the paper's `Gs` is about half the `Gs` of the
 //! stretch form for the same current. The current enters the potential equation as
@@ -27,17 +28,29 @@ pub enum SacForm {
     Invariant,
     /// `Gs (lambda - 1)(v - 1)` for `lambda = |F n| > 1` (the SAC literature).
     Stretch,
+    /// No stretch-activated current.
+    None,
 }
 
 /// Parameters of the stretch-activated current.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct StretchActivatedCurrent {
     /// Conductance `Gs` (paper: 0 ... 0.5).
     pub gs: f64,
-    /// Strain measure.
-    #[serde(default)]
+    /// Strain measure (`kind` in a configuration's `[sac]` table).
+    #[serde(default, rename = "kind", alias = "form")]
     pub form: SacForm,
+}
+
+impl Default for StretchActivatedCurrent {
+    /// The paper's form with the conductance of its Fig. 1 run, `Gs = 0.15`.
+    fn default() -> Self {
+        Self {
+            gs: 0.15,
+            form: SacForm::Invariant,
+        }
+    }
 }
 
 impl StretchActivatedCurrent {
@@ -56,6 +69,7 @@ impl StretchActivatedCurrent {
         match self.form {
             SacForm::Invariant => self.gs * (ic - 1.0).max(0.0),
             SacForm::Stretch => self.gs * (ic.sqrt() - 1.0).max(0.0),
+            SacForm::None => 0.0,
         }
     }
 

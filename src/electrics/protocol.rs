@@ -16,7 +16,9 @@
 //!   (`v = w = 0`). The two free ends of the remaining wave curl into a counter-rotating
 //!   spiral pair, which persists.
 //!
-//! The refractory variable is the model's state named `w`; models without one are
+//! The refractory variable is the model's [recovery state](IonicModel::recovery_state)
+//! (Aliev–Panfilov's `w`; Mitchell–Schaeffer's gate `h`, refractory at `w_r = 0`); models
+//! without one are
 //! rejected with [`Error::Config`].
 
 use serde::{Deserialize, Serialize};
@@ -136,16 +138,12 @@ impl Default for Protocol {
 }
 
 fn recovery_index<T: Real, M: IonicModel<T> + ?Sized>(model: &M) -> Result<usize> {
-    model
-        .state_names()
-        .iter()
-        .position(|&n| n == "w")
-        .ok_or_else(|| {
-            Error::Config(format!(
-                "spiral protocols set the recovery variable `w`, which model `{}` does not have",
-                model.name()
-            ))
-        })
+    model.recovery_state().ok_or_else(|| {
+        Error::Config(format!(
+            "spiral protocols set a recovery variable, which model `{}` does not have",
+            model.name()
+        ))
+    })
 }
 
 impl Segments {
@@ -262,15 +260,14 @@ fn steps_to(t: f64, dt: f64) -> usize {
     (t / dt).round() as usize
 }
 
-/// The rigid pre-run of SPEC §4: Aliev–Panfilov on a rigid grid with constant diagonal
-/// conductivity, a protocol, run to `t_end`. Defaults are the paper's (SPEC §2).
+/// The rigid pre-run of SPEC §4: an ionic model (given to [`Prerun::run_with`]; the
+/// paper's is Aliev–Panfilov) on a rigid grid with constant diagonal conductivity, a
+/// protocol, run to `t_end`. Defaults are the paper's (SPEC §2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Prerun {
     /// The electrical grid.
     pub grid: Grid,
-    /// The ionic model.
-    pub model: AlievPanfilov,
     /// Conductivities `[Dxx, Dyy]` (length^2 / time).
     pub conductivity: [f64; 2],
     /// Electrical time step.
@@ -297,7 +294,6 @@ impl Default for Prerun {
     fn default() -> Self {
         Self {
             grid: Grid::paper_electrical(),
-            model: AlievPanfilov::default(),
             conductivity: [2.0, 1.0],
             dt: 0.02,
             scheme: Scheme::SemiImplicit,
@@ -310,58 +306,52 @@ impl Default for Prerun {
 }
 
 impl Prerun {
-    /// The stepper this pre-run uses.
+    /// The stepper of this pre-run for `model`, in the model's precision `T`.
     ///
     /// # Errors
     /// Those of [`ConstantDiagonal::try_new`] and [`TissueStepper::try_new`] (and a
     /// grid check, since a deserialized grid is not validated by serde).
-    pub fn stepper(&self) -> Result<TissueStepper<AlievPanfilov, ConstantDiagonal>> {
-        self.stepper_in()
-    }
-
-    /// The stepper of this pre-run in precision `T` (whatever [`Prerun::precision`]
-    /// says; the model in `T` keeps the flush threshold of the configuration if it is
-    /// valid in `T`, else takes `T`'s default).
-    ///
-    /// # Errors
-    /// As [`Prerun::stepper`].
-    pub fn stepper_in<T: Real>(
+    pub fn stepper_with<T: Real, M: IonicModel<T>>(
         &self,
-    ) -> Result<TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>> {
+        model: M,
+    ) -> Result<TissueStepper<M, ConstantDiagonal<T>, T>> {
         let g = &self.grid;
         let grid = Grid::try_new(g.nx(), g.ny(), g.h(), g.origin())?;
         let [dxx, dyy] = self.conductivity;
         let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?.to_precision();
-        TissueStepper::try_new(self.model_in(), diffusion, self.scheme, self.dt)
+        TissueStepper::try_new(model, diffusion, self.scheme, self.dt)
     }
 
-    /// The Aliev–Panfilov model in precision `T`, with the flush threshold of the
-    /// configuration if it is valid in `T`, else `T`'s default, and the configured
-    /// [`Prerun::kernel`].
-    pub fn model_in<T: Real>(&self) -> AlievPanfilov<T> {
-        let model = self.model.to_precision::<T>().with_kernel(self.kernel);
-        model
-            .with_flush_below(self.model.flush_below())
-            .unwrap_or(model)
-    }
-
-    /// Runs the pre-run in [`Prerun::precision`] and returns the state at `t_end`, in
-    /// `f64`.
+    /// Runs the pre-run of `model` in its precision `T` and returns the state at
+    /// `t_end` ([`Prerun::precision`] is the caller's to dispatch on, e.g.
+    /// [`crate::study::with_ionic_model`]).
     ///
     /// # Errors
-    /// Those of [`Prerun::stepper`] and [`Protocol::run`].
-    pub fn run(&self) -> Result<TissueState> {
-        match self.precision {
-            Precision::F64 => self.run_in::<f64>(),
-            Precision::F32 => self.run_in::<f32>()?.to_precision(),
-        }
+    /// Those of [`Prerun::stepper_with`] and [`Protocol::run`].
+    pub fn run_with<T: Real, M: IonicModel<T>>(&self, model: M) -> Result<TissueState<T>> {
+        self.protocol
+            .run(&mut self.stepper_with(model)?, self.t_end)
     }
 
-    /// Runs the pre-run in precision `T`.
+    /// The stepper of the paper's model: [`Prerun::stepper_with`] the default
+    /// Aliev–Panfilov parameters in precision `T` with [`Prerun::kernel`] (a study's
+    /// configured model is [`crate::study::Config::ionic`]).
     ///
     /// # Errors
-    /// As [`Prerun::run`].
-    pub fn run_in<T: Real>(&self) -> Result<TissueState<T>> {
-        self.protocol.run(&mut self.stepper_in::<T>()?, self.t_end)
+    /// As [`Prerun::stepper_with`].
+    pub fn paper_stepper_in<T: Real>(
+        &self,
+    ) -> Result<TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>> {
+        self.stepper_with(AlievPanfilov::default().configured_in::<T>(self.kernel))
+    }
+
+    /// The paper's pre-run in precision `T`: [`Prerun::run_with`] the model of
+    /// [`Prerun::paper_stepper_in`].
+    ///
+    /// # Errors
+    /// As [`Prerun::run_with`].
+    pub fn run_paper_in<T: Real>(&self) -> Result<TissueState<T>> {
+        self.protocol
+            .run(&mut self.paper_stepper_in::<T>()?, self.t_end)
     }
 }

@@ -254,6 +254,16 @@ impl AlievPanfilov {
     }
 }
 
+impl AlievPanfilov {
+    /// The model as configured, run in precision `T`: these parameters, this flush
+    /// threshold if it is valid in `T` (else `T`'s default), and the kernel variant
+    /// `kernel` (resolved for the host if [`Kernel::Auto`]).
+    pub fn configured_in<T: Real>(&self, kernel: Kernel) -> AlievPanfilov<T> {
+        let in_t = self.to_precision::<T>().with_kernel(kernel);
+        in_t.with_flush_below(self.flush_below()).unwrap_or(in_t)
+    }
+}
+
 impl<T: Real> AlievPanfilov<T> {
     /// The same parameters evaluated in precision `U`, with `U`'s default flush
     /// threshold ([`Real::DEFAULT_FLUSH_BELOW`]; change it with

@@ -82,6 +82,12 @@ impl<T: Real> IonicModel<T> for MitchellSchaeffer {
         (T::zero(), vec![T::one()])
     }
 
+    /// The gate `h` (refractory when closed: a protocol's refractory segment wants
+    /// `w_r = 0`).
+    fn recovery_state(&self) -> Option<usize> {
+        Some(0)
+    }
+
     fn rates(&self, v: T, states: &[T], dstates: &mut [T]) -> T {
         let h = states[0];
         dstates[0] = if v < T::narrow(self.v_gate) {

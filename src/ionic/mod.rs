@@ -107,6 +107,14 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
     /// Resting potential and resting values of the other state variables.
     fn resting_state(&self) -> (T, Vec<T>);
 
+    /// The index of the recovery (refractoriness) variable among the states, which the
+    /// spiral-initiation protocols set in their refractory segment
+    /// ([`crate::electrics::protocol`]); `None` if the model has none. The default is
+    /// the state named `w`.
+    fn recovery_state(&self) -> Option<usize> {
+        self.state_names().iter().position(|&name| name == "w")
+    }
+
     /// Reaction rates of one cell: returns `f_v(v, s)` (so that `dv/dt = f_v + source`)
     /// and writes `ds/dt` into `dstates` (length `n_states()`).
     fn rates(&self, v: T, states: &[T], dstates: &mut [T]) -> T;

@@ -38,7 +38,7 @@ pub use newton::{NewtonOptions, NewtonReport, NewtonSolver};
 pub use output::{nodal_deformation_gradients, JacobianStats};
 pub use problem::MechanicsProblem;
 
-use crate::constitutive::{Mat2, PaperMaterial, StrainEnergy};
+use crate::constitutive::{Mat2, StrainEnergy};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 
@@ -46,8 +46,6 @@ use crate::grid::Grid;
 ///
 /// ```toml
 /// [mechanics]
-/// mu = 2000.0
-/// alpha = 1200.0
 /// spacing = 4
 /// residual_tolerance = 1e-9
 /// max_iterations = 30
@@ -56,10 +54,6 @@ use crate::grid::Grid;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MechanicsConfig {
-    /// Shear modulus `mu` of the neo-Hookean law (stress units; paper: 2000).
-    pub mu: f64,
-    /// Penalty modulus `alpha` (stress units; paper: 1200).
-    pub alpha: f64,
     /// Mechanics node spacing in electrical nodes (paper: 4).
     pub spacing: usize,
     /// See [`NewtonOptions::residual_tolerance`].
@@ -76,8 +70,6 @@ impl Default for MechanicsConfig {
     fn default() -> Self {
         let newton = NewtonOptions::default();
         Self {
-            mu: PaperMaterial::PAPER_MU,
-            alpha: PaperMaterial::PAPER_ALPHA,
             spacing: 4,
             residual_tolerance: newton.residual_tolerance,
             max_iterations: newton.max_iterations,
@@ -88,14 +80,6 @@ impl Default for MechanicsConfig {
 }
 
 impl MechanicsConfig {
-    /// The paper's material with this configuration's moduli.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] unless `mu` and `alpha` are finite and positive.
-    pub fn material(&self) -> Result<PaperMaterial> {
-        PaperMaterial::neo_hookean(self.mu, self.alpha)
-    }
-
     /// The Newton options of this configuration.
     pub fn newton_options(&self) -> NewtonOptions {
         NewtonOptions {

@@ -112,7 +112,8 @@ impl<E: StrainEnergy> MechanicsProblem<E> {
     ) -> Result<()> {
         self.lattice.grid().check_len("potential", v)?;
         check_finite("potential", v)?;
-        let gamma: Vec<f64> = v.iter().map(|&v| law.gamma(v)).collect();
+        let mut gamma = vec![0.0; v.len()];
+        law.gamma_field(v, &mut gamma);
         self.set_activation(&gamma)
     }
 

@@ -25,6 +25,7 @@ use crate::kinematics::ActivationLaw;
 use crate::real::Real;
 use crate::transfer::Deformation;
 
+use super::models::IonicChoice;
 use super::outputs::{self, create_dir, write_json, write_probes};
 use super::{Config, Output, RunRecorder};
 
@@ -70,10 +71,11 @@ impl CaseSettings {
             stop_after_extinction: coupling.stop_after_extinction,
             analysis: config.analysis,
             output: config.output.clone(),
-            beta: coupling.beta,
-            gs: coupling.gs,
+            beta: config.beta(),
+            gs: config.gs(),
             identity: config.resolved().to_toml(),
-            kernel: Some(config.electrics.kernel.resolve()),
+            kernel: matches!(config.ionic, IonicChoice::AlievPanfilov(_))
+                .then(|| config.electrics.kernel.resolve()),
         }
     }
 

@@ -7,13 +7,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::analysis::AnalysisConfig;
 use crate::conduction::Conductivity;
-use crate::coupled::SacForm;
+use crate::coupled::StretchActivatedCurrent;
 use crate::electrics::protocol::Prerun;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::mechanics::MechanicsConfig;
 use crate::real::Precision;
 
+use super::models::{ActivationChoice, IonicChoice, MaterialChoice};
 use super::CaseSettings;
 
 /// The whole configuration of a study (TOML; `cardiomech config --print-default`).
@@ -22,10 +23,18 @@ use super::CaseSettings;
 pub struct Config {
     /// The electrical tissue and the rigid pre-run that makes the initial condition.
     pub electrics: Prerun,
+    /// The ionic model, of the pre-run and the coupled run.
+    pub ionic: IonicChoice,
     /// The coupled run.
     pub coupling: Coupling,
-    /// The mechanics.
+    /// The activation law `gamma(v)`.
+    pub activation: ActivationChoice,
+    /// The stretch-activated current (`kind`: `invariant`, `stretch` or `none`; `gs`).
+    pub sac: StretchActivatedCurrent,
+    /// The mechanics solver and grid.
     pub mechanics: MechanicsConfig,
+    /// The tissue's strain energy.
+    pub material: MaterialChoice,
     /// The correlation analysis.
     pub analysis: AnalysisConfig,
     /// What is written.
@@ -36,12 +45,6 @@ pub struct Config {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Coupling {
-    /// Contraction ratio `beta` of `gamma = -beta v` (paper: 0.05 ... 0.45).
-    pub beta: f64,
-    /// SAC conductance `Gs` (paper: 0 ... 0.5).
-    pub gs: f64,
-    /// SAC strain measure.
-    pub sac: SacForm,
     /// Electrical steps per mechanics solve (paper: 50).
     pub mechanics_interval: usize,
     /// Length of the coupled run after the initial condition (paper: 600).
@@ -66,9 +69,6 @@ pub struct Coupling {
 impl Default for Coupling {
     fn default() -> Self {
         Self {
-            beta: 0.15,
-            gs: 0.15,
-            sac: SacForm::Invariant,
             mechanics_interval: 50,
             t_end: 600.0,
             conductivity: Conductivity::default(),
@@ -132,12 +132,30 @@ impl Config {
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let config: Config = toml::from_str(&text)
-            .map_err(|e| Error::Config(format!("{}: {}", path.display(), e.message())))?;
+        let config = Self::from_toml_str(&text)
+            .map_err(|reason| Error::Config(format!("{}: {reason}", path.display())))?;
         config
             .validate()
             .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
         Ok(config)
+    }
+
+    /// Parses a TOML configuration (missing keys take their defaults), without
+    /// [`Config::validate`]. A key of an older layout is refused with where it moved
+    /// ([`MOVED_KEYS`]).
+    ///
+    /// # Errors
+    /// The reason, as one sentence: a moved key, a malformed file, an unknown key.
+    pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
+        if let Ok(table) = text.parse::<toml::Table>() {
+            if let Some((old, new)) = MOVED_KEYS.iter().find(|(old, _)| has_key(&table, old)) {
+                return Err(format!(
+                    "{} moved to {new} (this configuration is of an older layout)",
+                    spelled(old)
+                ));
+            }
+        }
+        toml::from_str(text).map_err(|e| e.message().to_string())
     }
 
     /// Checks the values that the tables' own deserialisation cannot: `[coupling]`
@@ -149,8 +167,34 @@ impl Config {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the key.
     pub fn validate(&self) -> Result<()> {
-        crate::error::ensure_finite("beta", self.coupling.beta)?;
+        crate::error::ensure_finite("beta", self.beta())?;
+        crate::error::ensure_non_negative("gs", self.sac.gs)?;
+        self.ionic.validate()?;
         CaseSettings::from_config(self).validate(&self.electrics.grid, self.mechanics_dt())
+    }
+
+    /// The contraction ratio `beta` of the activation law (`--beta`).
+    pub fn beta(&self) -> f64 {
+        self.activation.beta()
+    }
+
+    /// Sets the contraction ratio of the activation law, keeping its kind.
+    ///
+    /// # Errors
+    /// As [`ActivationChoice::with_beta`].
+    pub fn set_beta(&mut self, beta: f64) -> Result<()> {
+        self.activation = self.activation.with_beta(beta)?;
+        Ok(())
+    }
+
+    /// The SAC conductance `Gs` (`--gs`).
+    pub fn gs(&self) -> f64 {
+        self.sac.gs
+    }
+
+    /// Sets the SAC conductance, keeping its kind.
+    pub fn set_gs(&mut self, gs: f64) {
+        self.sac.gs = gs;
     }
 
     /// The time between two mechanics solves, `[coupling] mechanics_interval x
@@ -164,40 +208,36 @@ impl Config {
         toml::to_string_pretty(self).expect("the configuration serialises to TOML")
     }
 
-    /// As [`Config::to_toml`], with every key written, also those a serialised
-    /// configuration leaves out at their default (the two `precision` keys and
-    /// `[electrics] kernel`), for `cardiomech config --print-default`. Parses back to
-    /// the same configuration.
+    /// The configuration as a person would write it, for `cardiomech config
+    /// --print-default`: every key, also those a serialised configuration leaves out at
+    /// their default (the two `precision` keys and `[electrics] kernel`); a comment per
+    /// top-level table ([`TABLE_COMMENTS`]); short numbers (`1e-150`, shortest
+    /// round-trip form); arrays inline. Parses back to the same configuration.
     pub fn to_toml_complete(&self) -> String {
-        let implied = |header: &'static str, key: &str, value: &str, left_out: bool| {
-            left_out.then(|| (header, format!("{header}{key} = \"{value}\"\n")))
-        };
-        let (electrics, coupling) = ("[electrics]\n", "[coupling]\n");
-        let keys = [
-            implied(
-                electrics,
-                "kernel",
-                self.electrics.kernel.name(),
-                self.electrics.kernel.is_auto(),
-            ),
-            implied(
-                electrics,
-                "precision",
-                self.electrics.precision.name(),
-                self.electrics.precision.is_f64(),
-            ),
-            implied(
-                coupling,
-                "precision",
-                self.coupling.precision.name(),
-                self.coupling.precision.is_f64(),
-            ),
+        let mut table = toml::Table::try_from(self).expect("the configuration serialises to TOML");
+        let implied = [
+            ("electrics", "kernel", self.electrics.kernel.name()),
+            ("electrics", "precision", self.electrics.precision.name()),
+            ("coupling", "precision", self.coupling.precision.name()),
         ];
-        keys.into_iter()
-            .flatten()
-            .fold(self.to_toml(), |text, (header, with_key)| {
-                text.replacen(header, &with_key, 1)
-            })
+        for (section, key, value) in implied {
+            if let Some(toml::Value::Table(section)) = table.get_mut(section) {
+                section
+                    .entry(key)
+                    .or_insert_with(|| toml::Value::String(value.into()));
+            }
+        }
+        let mut text = String::new();
+        for (name, value) in &table {
+            if let toml::Value::Table(section) = value {
+                let comment = TABLE_COMMENTS.iter().find(|(table, _)| table == name);
+                if let Some((_, comment)) = comment {
+                    write_comment(&mut text, comment);
+                }
+                write_table(&mut text, name, section);
+            }
+        }
+        text
     }
 
     /// This configuration with `[electrics] kernel = "auto"` replaced by the host CPU's
@@ -211,8 +251,113 @@ impl Config {
     }
 
     /// The text that identifies the initial condition: the `[electrics]` table, with
-    /// the kernel resolved.
+    /// the kernel resolved, and the `[ionic]` table.
     pub(super) fn init_key(&self) -> String {
-        toml::to_string(&self.resolved().electrics).expect("the pre-run serialises to TOML")
+        let resolved = self.resolved();
+        let prerun = toml::to_string(&resolved.electrics).expect("the pre-run serialises");
+        let ionic = toml::to_string(&Ionic { ionic: self.ionic }).expect("serialises");
+        prerun + &ionic
+    }
+}
+
+/// The `[ionic]` table alone, for [`Config::init_key`].
+#[derive(Serialize)]
+struct Ionic {
+    ionic: IonicChoice,
+}
+
+/// Keys of older configuration layouts and where they are now: `(old, new)`, the old
+/// one as a dotted path.
+pub const MOVED_KEYS: &[(&str, &str)] = &[
+    (
+        "electrics.model",
+        "[ionic] (with model = \"aliev-panfilov\")",
+    ),
+    ("coupling.beta", "[activation] beta"),
+    ("coupling.gs", "[sac] gs"),
+    ("coupling.sac", "[sac] kind"),
+    ("mechanics.mu", "[material.passive] mu"),
+    ("mechanics.alpha", "[material.volumetric] alpha"),
+];
+
+/// Whether the dotted `path` names a key of `table`.
+fn has_key(table: &toml::Table, path: &str) -> bool {
+    let mut parts = path.split('.');
+    let Some(mut value) = parts.next().and_then(|key| table.get(key)) else {
+        return false;
+    };
+    for key in parts {
+        match value.get(key) {
+            Some(inner) => value = inner,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// `a.b.c` as `[a.b] c`.
+fn spelled(path: &str) -> String {
+    match path.rsplit_once('.') {
+        Some((table, key)) => format!("[{table}] {key}"),
+        None => path.to_string(),
+    }
+}
+
+/// The comment `config --print-default` writes above each top-level table.
+pub const TABLE_COMMENTS: &[(&str, &str)] = &[
+    ("electrics", "The electrical tissue (grid, conductivity, dt, scheme) and the rigid pre-run that makes the initial condition (protocol, t_end)."),
+    ("ionic", "The ionic model: model = \"aliev-panfilov\" or \"mitchell-schaeffer\", with its parameters."),
+    ("coupling", "The coupled run: mechanics every mechanics_interval electrical steps, its length t_end, the conductivity in the deformed tissue, the fibres."),
+    ("activation", "The activation law gamma(v): kind = \"linear\" (gamma = -beta v) or \"saturating\" (gamma = -gamma_max tanh(beta v / gamma_max)); --beta sets beta."),
+    ("sac", "The stretch-activated current: kind = \"invariant\" (paper), \"stretch\" or \"none\"; --gs sets gs."),
+    ("mechanics", "The quasi-static mechanics: node spacing (in electrical nodes) and the Newton solver."),
+    ("material", "The strain energy: kind = \"neo-hookean-penalty\" (paper) or \"holzapfel-ogden\", each with a quadratic volumetric penalty."),
+    ("analysis", "The correlation analysis of Cmax(t) and its classification thresholds."),
+    ("output", "Probes, the deformed-grid picture's amplification, the checkpoint interval."),
+];
+
+/// Writes `comment` as `# ` lines of at most 88 characters.
+fn write_comment(text: &mut String, comment: &str) {
+    let mut line = String::from("#");
+    for word in comment.split_whitespace() {
+        if line.len() + 1 + word.len() > 88 {
+            text.push_str(&line);
+            text.push('\n');
+            line = String::from("#");
+        }
+        line.push(' ');
+        line.push_str(word);
+    }
+    text.push_str(&line);
+    text.push('\n');
+}
+
+/// Writes `[path]` and the keys of `table`, then its subtables (`[path.key]`).
+fn write_table(text: &mut String, path: &str, table: &toml::Table) {
+    text.push_str(&format!("[{path}]\n"));
+    for (key, value) in table {
+        if !value.is_table() {
+            text.push_str(&format!("{key} = {}\n", inline_value(value)));
+        }
+    }
+    text.push('\n');
+    for (key, value) in table {
+        if let toml::Value::Table(inner) = value {
+            write_table(text, &format!("{path}.{key}"), inner);
+        }
+    }
+}
+
+/// A value on one line: floats in their shortest round-trip form, arrays inline.
+fn inline_value(value: &toml::Value) -> String {
+    match value {
+        toml::Value::Float(x) if x.is_nan() => "nan".into(),
+        toml::Value::Float(x) if x.is_infinite() => (if *x > 0.0 { "inf" } else { "-inf" }).into(),
+        toml::Value::Float(x) => format!("{x:?}"),
+        toml::Value::Array(items) => {
+            let items: Vec<String> = items.iter().map(inline_value).collect();
+            format!("[{}]", items.join(", "))
+        }
+        other => other.to_string(),
     }
 }

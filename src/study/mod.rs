@@ -11,7 +11,8 @@
 //! | `case` | one coupled case of any models: [`Case`], [`CaseSettings`], [`run_case_with`] |
 //! | `recorder` | [`RunRecorder`]: the `Cmax`, probe and area-change recording, checkpointable |
 //! | `outputs` | the files: pictures, probes, VTK, JSON, state checkpoints |
-//! | `paper` | the paper's case built from a [`Config`]: [`run_case`], [`simulate`] |
+//! | `models` | the models chosen in a [`Config`] and the one dispatch to their types: [`with_stepper`], [`with_ionic_model`] |
+//! | `configured` | the case of a [`Config`]: [`run_case`], [`simulate`], the paper's stepper |
 //!
 //! A case of your own models: build a [`crate::coupled::CoupledStepper`] of them and
 //! hand it to [`run_case_with`] (or [`Case::new`] and [`Case::run`]) with
@@ -20,8 +21,9 @@
 
 mod case;
 mod config;
+mod configured;
+mod models;
 mod outputs;
-mod paper;
 mod prerun;
 mod recorder;
 
@@ -29,13 +31,18 @@ pub use case::{
     run_case_with, Case, CaseSettings, Origin, Restart, RunEvent, RunSummary, Simulation,
     RUN_CHECKPOINT,
 };
-pub use config::{Config, Coupling, Output};
-pub use outputs::{nearest_node, plot_cmax, read_coupled_state, write_checkpoint};
-pub use paper::{
+pub use config::{Config, Coupling, Output, MOVED_KEYS, TABLE_COMMENTS};
+pub use configured::{
     ensure_run_fits, paper_stepper, paper_stepper_in, run_case, simulate, PaperStepper,
     SimulateOptions, RUN_BYTES_PER_NODE,
 };
+pub use models::{
+    coupled_stepper, with_ionic_model, with_mechanics, with_stepper, ActivationChoice, IonicChoice,
+    IonicVisitor, MaterialChoice, MechanicsVisitor, StepperVisitor,
+};
+pub use outputs::{nearest_node, plot_cmax, read_coupled_state, write_checkpoint};
 pub use prerun::{
-    load_or_run_init, run_init, InitSummary, INIT_BYTES_PER_NODE, INIT_STATE, OTHER_CONFIGURATIONS,
+    load_or_run_init, prerun_state, run_init, InitSummary, INIT_BYTES_PER_NODE, INIT_STATE,
+    OTHER_CONFIGURATIONS,
 };
 pub use recorder::RunRecorder;

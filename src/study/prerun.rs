@@ -7,14 +7,16 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
-use crate::electrics::tissue::{TissueState, TissueStepper};
+use crate::electrics::protocol::Prerun;
+use crate::electrics::tissue::TissueState;
 use crate::error::Result;
-use crate::fd::ConstantDiagonal;
+use crate::grid::Grid;
 use crate::host::{self, Cpu};
 use crate::io::{self, Checkpoint, Metadata};
-use crate::ionic::{AlievPanfilov, IonicModel, Kernel};
+use crate::ionic::{IonicModel, Kernel};
 use crate::real::{Precision, Real};
 
+use super::models::{with_ionic_model, IonicChoice, IonicVisitor};
 use super::outputs::{create_dir, field_png, nearest_node, write_checkpoint, write_json};
 use super::Config;
 
@@ -38,9 +40,9 @@ pub struct InitSummary {
     pub probe: [f64; 2],
     /// Wall time of the pre-run (seconds).
     pub seconds: f64,
-    /// The Aliev–Panfilov kernel variant that ran.
-    #[serde(default)]
-    pub kernel: Kernel,
+    /// The Aliev–Panfilov kernel variant that ran (absent for other models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<Kernel>,
     /// The CPU it ran on (brand string).
     #[serde(default)]
     pub cpu: String,
@@ -69,14 +71,14 @@ pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary
     create_dir(out)?;
     let start = Instant::now();
     let prerun = &config.electrics;
-    let state = prerun.run()?;
+    let state = prerun_state(config)?;
     let seconds = start.elapsed().as_secs_f64();
     let grid = prerun.grid;
     let summary = measure_spiral(config, &state, seconds)?;
     let w = state.state_field(0);
     write_checkpoint(
         &out.join(INIT_STATE),
-        Metadata::new(prerun.model.name(), grid, state.t(), 0).with_config(config.init_key()),
+        Metadata::new(config.ionic.name(), grid, state.t(), 0).with_config(config.init_key()),
         &state,
         None,
     )?;
@@ -94,6 +96,20 @@ pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary
         &format!("w at t = {}", state.t()),
     )?;
     Ok((state, summary))
+}
+
+/// The state at the end of the rigid pre-run of `config` (`[electrics]` with the model
+/// of `[ionic]`, in `[electrics] precision`), in `f64`, without measuring or writing
+/// anything (see [`run_init`]).
+///
+/// # Errors
+/// Invalid model parameters; those of [`Prerun::run_with`].
+pub fn prerun_state(config: &Config) -> Result<TissueState> {
+    with_ionic_model(
+        config,
+        config.electrics.precision,
+        PrerunOf(&config.electrics),
+    )
 }
 
 /// Folder of an `init` directory that holds the caches of other configurations, one
@@ -143,8 +159,13 @@ fn read_init_cache(config: &Config, path: &Path, key: &str) -> Result<Option<Tis
     let grid = config.electrics.grid;
     let v = chk.array_of_len("v", grid.len())?.to_vec();
     let states = chk.array("states")?.to_vec();
-    let model = &config.electrics.model;
-    TissueState::from_fields(&grid, model, chk.meta.time, v, states).map(Some)
+    let fields = FromFields {
+        grid,
+        t: chk.meta.time,
+        v,
+        states,
+    };
+    with_ionic_model(config, Precision::F64, fields).map(Some)
 }
 
 fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<InitSummary> {
@@ -152,10 +173,15 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
     let probe = config.output.probes.first().copied().unwrap_or([0.0, 0.0]);
     let node = nearest_node(&grid, probe);
     let prerun = &config.electrics;
-    let period = match prerun.precision {
-        Precision::F64 => probe_period(prerun.stepper_in::<f64>()?, state.clone(), node)?,
-        Precision::F32 => probe_period(prerun.stepper_in::<f32>()?, state.to_precision()?, node)?,
-    };
+    let period = with_ionic_model(
+        config,
+        prerun.precision,
+        PeriodAt {
+            config,
+            state,
+            node,
+        },
+    )?;
     let lambda = wavelengths(&grid, state.v(), 0.5)?;
     let mut singularities =
         PhaseSingularities::try_new(grid, PhaseSingularities::DEFAULT_REFERENCE)?;
@@ -171,24 +197,67 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         tip_charges: tips.iter().map(|t| t.charge).collect(),
         probe,
         seconds,
-        kernel: prerun.kernel.resolve(),
+        kernel: matches!(config.ionic, IonicChoice::AlievPanfilov(_))
+            .then(|| prerun.kernel.resolve()),
         cpu: Cpu::host().model_name.clone(),
     })
 }
 
-/// The rotation period at `node` over [`PERIOD_WINDOW`] after `window`, stepped in the
-/// pre-run's precision `T`.
-fn probe_period<T: Real>(
-    mut stepper: TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>,
-    mut window: TissueState<T>,
-    node: usize,
-) -> Result<Option<f64>> {
-    let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
-    upstrokes.push(window.t(), window.v()[node].widen())?;
-    let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
-    for _ in 0..steps {
-        stepper.step(&mut window)?;
-        upstrokes.push(window.t(), window.v()[node].widen())?;
+/// A state of the configured model from its fields ([`TissueState::from_fields`]).
+struct FromFields {
+    grid: Grid,
+    t: f64,
+    v: Vec<f64>,
+    states: Vec<f64>,
+}
+
+impl IonicVisitor for FromFields {
+    type Output = TissueState;
+
+    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<TissueState> {
+        let state = TissueState::<T>::from_fields(
+            &self.grid,
+            &model,
+            self.t,
+            self.v.iter().map(|&x| T::narrow(x)).collect(),
+            self.states.iter().map(|&x| T::narrow(x)).collect(),
+        )?;
+        state.to_precision()
     }
-    Ok(upstrokes.period())
+}
+
+/// Runs the pre-run of a model in its precision, the state returned in `f64`.
+struct PrerunOf<'a>(&'a Prerun);
+
+impl IonicVisitor for PrerunOf<'_> {
+    type Output = TissueState;
+
+    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<TissueState> {
+        self.0.run_with(model)?.to_precision()
+    }
+}
+
+/// The rotation period at `node` over [`PERIOD_WINDOW`] after `state`, stepped with
+/// the pre-run's model in its precision.
+struct PeriodAt<'a> {
+    config: &'a Config,
+    state: &'a TissueState,
+    node: usize,
+}
+
+impl IonicVisitor for PeriodAt<'_> {
+    type Output = Option<f64>;
+
+    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<Option<f64>> {
+        let mut stepper = self.config.electrics.stepper_with(model)?;
+        let mut window: TissueState<T> = self.state.to_precision()?;
+        let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
+        upstrokes.push(window.t(), window.v()[self.node].widen())?;
+        let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
+        for _ in 0..steps {
+            stepper.step(&mut window)?;
+            upstrokes.push(window.t(), window.v()[self.node].widen())?;
+        }
+        Ok(upstrokes.period())
+    }
 }

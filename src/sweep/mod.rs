@@ -118,11 +118,14 @@ impl SweepPlan {
     }
 
     /// The configuration of `point`: the base with its `beta` and `Gs`.
-    pub fn point_config(&self, point: &Point) -> Config {
+    ///
+    /// # Errors
+    /// A `beta` that the activation law refuses ([`Config::set_beta`]).
+    pub fn point_config(&self, point: &Point) -> Result<Config> {
         let mut config = self.config.clone();
-        config.coupling.beta = point.beta;
-        config.coupling.gs = point.gs;
-        config
+        config.set_beta(point.beta)?;
+        config.set_gs(point.gs);
+        Ok(config)
     }
 
     /// The `(beta, Gs)` plane as a map lattice (`beta` along x).
@@ -140,7 +143,10 @@ impl SweepPlan {
     pub fn agrees_with(&self, other: &SweepPlan) -> bool {
         let base = |plan: &SweepPlan| {
             let mut config = plan.config.clone();
-            (config.coupling.beta, config.coupling.gs) = (0.0, 0.0);
+            config
+                .set_beta(0.0)
+                .expect("beta = 0 is a valid contraction ratio");
+            config.set_gs(0.0);
             config
         };
         self.beta == other.beta && self.gs == other.gs && base(self) == base(other)
@@ -446,7 +452,7 @@ impl Sweep {
         options: &SweepOptions,
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
     ) -> Result<RunSummary> {
-        let config = self.plan.point_config(point);
+        let config = self.plan.point_config(point)?;
         let mut reported = 0;
         let mut progress = |done: u64, _total: u64| {
             events(SweepEvent::Progress {

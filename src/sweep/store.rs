@@ -82,7 +82,7 @@ pub fn point_state(dir: &Path, plan: &SweepPlan, point: &Point) -> Result<PointS
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(PointState::Missing),
         Err(e) => return Err(Error::io(&path, e)),
     };
-    Ok(classify_record(&bytes, &plan.point_config(point), point))
+    Ok(classify_record(&bytes, &plan.point_config(point)?, point))
 }
 
 fn classify_record(bytes: &[u8], expected: &Config, point: &Point) -> PointState {
@@ -90,9 +90,9 @@ fn classify_record(bytes: &[u8], expected: &Config, point: &Point) -> PointState
         Ok(record) => record,
         Err(e) => return PointState::Corrupt(e.to_string()),
     };
-    let config: Config = match toml::from_str(&record.config) {
+    let config = match Config::from_toml_str(&record.config) {
         Ok(config) => config,
-        Err(e) => return PointState::Corrupt(format!("configuration: {}", e.message())),
+        Err(reason) => return PointState::Corrupt(format!("configuration: {reason}")),
     };
     if (record.summary.beta, record.summary.gs) != (point.beta, point.gs) {
         return PointState::Corrupt(format!(
@@ -149,8 +149,8 @@ pub fn read_plan(dir: &Path) -> Result<SweepPlan> {
     let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
     let file: PlanFile =
         serde_json::from_slice(&bytes).map_err(|e| Error::format(&path, e.to_string()))?;
-    let config = toml::from_str(&file.config)
-        .map_err(|e| Error::format(&path, format!("configuration: {}", e.message())))?;
+    let config = Config::from_toml_str(&file.config)
+        .map_err(|reason| Error::format(&path, format!("configuration: {reason}")))?;
     Ok(SweepPlan::new(config, file.beta, file.gs))
 }
 

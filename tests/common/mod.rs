@@ -49,7 +49,11 @@ pub fn multi_band_config() -> Config {
 pub fn band_layouts(config: &Config) -> [(usize, usize); 2] {
     [1, 2].map(|threads| {
         in_pool(threads, || {
-            config.electrics.stepper_in::<f64>().unwrap().band_layout()
+            config
+                .electrics
+                .paper_stepper_in::<f64>()
+                .unwrap()
+                .band_layout()
         })
     })
 }

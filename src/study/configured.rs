@@ -1,0 +1,176 @@
+//! The case of a [`Config`]: its models ([`with_stepper`]) in the precision of
+//! `[coupling] precision` — by default the paper's (Aliev–Panfilov, the neo-Hookean
+//! active-strain material, `gamma = -beta v`, the SAC of SPEC §3).
+
+use std::path::Path;
+
+use crate::constitutive::{ActiveStrain, PaperMaterial, StrainEnergy};
+use crate::coupled::CoupledStepper;
+use crate::electrics::tissue::TissueState;
+use crate::error::{Error, Result};
+use crate::host;
+use crate::ionic::{AlievPanfilov, IonicModel};
+use crate::kinematics::{ActivationLaw, LinearActivation};
+use crate::real::Real;
+
+use super::models::{
+    coupled_stepper, with_stepper, ActivationChoice, IonicChoice, MaterialChoice, StepperVisitor,
+};
+use super::{run_case_with, Case, CaseSettings, Config, Restart, RunEvent, RunSummary, Simulation};
+
+/// Memory estimate of one coupled run per electrical node (bytes; mechanics, transfer,
+/// analysis and the maps kept at the `Cmax` peaks included), checked like
+/// [`super::INIT_BYTES_PER_NODE`]: measured 900 bytes per node at 200² (peak resident set of
+/// `cardiomech run`, 42 MB), doubled.
+pub const RUN_BYTES_PER_NODE: u64 = 2048;
+
+/// Refuses a coupled run of `config` whose memory estimate ([`RUN_BYTES_PER_NODE`] per
+/// electrical node) exceeds the available memory; callers check it before they compute
+/// the initial condition, so that a run that cannot fit fails at once.
+///
+/// # Errors
+/// As [`host::ensure_memory`].
+pub fn ensure_run_fits(config: &Config) -> Result<()> {
+    let nodes = config.electrics.grid.len() as u64;
+    host::ensure_memory("run: [electrics.grid] nx x ny", nodes, RUN_BYTES_PER_NODE)
+}
+
+/// The paper's coupled stepper, with the electrical fields in `T` (`f64` by default).
+pub type PaperStepper<T = f64> =
+    CoupledStepper<AlievPanfilov<T>, PaperMaterial, LinearActivation, T>;
+
+/// The coupled stepper of `config` in `f64` (whatever `[coupling] precision`; see
+/// [`paper_stepper_in`]) when it configures the paper's models.
+///
+/// # Errors
+/// As [`paper_stepper_in`].
+pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
+    paper_stepper_in(config)
+}
+
+/// As [`paper_stepper`], with the electrical fields in `T`: Aliev–Panfilov of
+/// `[ionic]` with `[electrics] kernel`, the neo-Hookean `[material]`, the linear
+/// `[activation]`, the `[sac]`.
+///
+/// # Errors
+/// [`Error::Config`] if `config` chooses other models; as [`coupled_stepper`].
+pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
+    let (
+        IonicChoice::AlievPanfilov(model),
+        MaterialChoice::NeoHookeanPenalty {
+            passive,
+            volumetric,
+        },
+        ActivationChoice::Linear(law),
+    ) = (&config.ionic, config.material, config.activation)
+    else {
+        return Err(Error::Config(format!(
+            "the paper's stepper needs [ionic] aliev-panfilov, [material] neo-hookean-penalty and [activation] linear, not {}, {} and {}",
+            config.ionic.name(),
+            config.material.name(),
+            config.activation.name()
+        )));
+    };
+    let model = model.configured_in::<T>(config.electrics.kernel);
+    coupled_stepper(config, model, ActiveStrain::new(passive, volumetric), law)
+}
+
+/// The case of `config` ([`run_case_with`] of its models, [`with_stepper`], and
+/// [`CaseSettings::from_config`]): runs it from `init` and writes its outputs into
+/// `out`, resuming from a checkpoint of the same case there unless `restart` is
+/// [`Restart::Fresh`].
+///
+/// # Errors
+/// Invalid configuration; as [`run_case_with`].
+pub fn run_case(
+    config: &Config,
+    init: TissueState,
+    out: &Path,
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
+) -> Result<RunSummary> {
+    struct RunCase<'a> {
+        settings: CaseSettings,
+        init: TissueState,
+        out: &'a Path,
+        restart: Restart,
+        events: &'a mut dyn FnMut(RunEvent<'_>),
+    }
+    impl StepperVisitor for RunCase<'_> {
+        type Output = RunSummary;
+        fn visit<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw>(
+            self,
+            build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
+        ) -> Result<RunSummary> {
+            let (settings, out) = (&self.settings, self.out);
+            run_case_with(build, settings, self.init, out, self.restart, self.events)
+        }
+    }
+    config.validate()?;
+    ensure_run_fits(config)?;
+    let settings = CaseSettings::from_config(config);
+    with_stepper(
+        config,
+        RunCase {
+            settings,
+            init,
+            out,
+            restart,
+            events,
+        },
+    )
+}
+
+/// What [`simulate`] keeps or writes besides the summary and the `Cmax` trace.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SimulateOptions<'a> {
+    /// Where the periodic restart checkpoint goes (every `[output] checkpoint_every`
+    /// intervals); `None`: no checkpoints.
+    pub checkpoint: Option<&'a Path>,
+    /// Keep the potential maps at the local maxima of `Cmax`, which
+    /// [`Simulation::write_pictures`] draws (`v_peak_*.png`).
+    pub peak_frames: bool,
+}
+
+/// Runs the case of `config` from `init` (its time is reset to 0) to `[coupling]
+/// t_end`, recording `Cmax(t)`, the probes and the area change; `progress(done, total)`
+/// is called after every mechanics interval. Nothing is written except the checkpoints
+/// of `options` (it never resumes from one: see [`run_case`]).
+///
+/// # Errors
+/// As [`run_case`].
+pub fn simulate(
+    config: &Config,
+    init: TissueState,
+    options: SimulateOptions<'_>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Simulation> {
+    struct Simulate<'a> {
+        settings: CaseSettings,
+        init: TissueState,
+        options: SimulateOptions<'a>,
+        progress: &'a mut dyn FnMut(u64, u64),
+    }
+    impl StepperVisitor for Simulate<'_> {
+        type Output = Simulation;
+        fn visit<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw>(
+            self,
+            build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
+        ) -> Result<Simulation> {
+            Case::new(build()?, self.init, self.settings, self.options.peak_frames)?
+                .run(self.options.checkpoint, self.progress)
+        }
+    }
+    config.validate()?;
+    ensure_run_fits(config)?;
+    let settings = CaseSettings::from_config(config);
+    with_stepper(
+        config,
+        Simulate {
+            settings,
+            init,
+            options,
+            progress,
+        },
+    )
+}

@@ -1,0 +1,384 @@
+//! The models of a study, chosen in its configuration — `[ionic]`, `[material]`,
+//! `[activation]` and `[sac]`, each a tagged table holding the library's own model type
+//! — and the one place where a configuration becomes concrete types: [`with_stepper`]
+//! (and [`with_ionic_model`] for the rigid pre-run) hands a generic computation the
+//! stepper of the configured models, in the configured precision.
+
+use serde::{Deserialize, Serialize};
+
+use crate::constitutive::{
+    ActiveStrain, HolzapfelOgden, NeoHookean, PaperMaterial, QuadraticPenalty, StrainEnergy, Vec2,
+};
+use crate::coupled::{CoupledSetup, CoupledStepper, Stepping};
+use crate::error::Result;
+use crate::fibres::FibreField;
+use crate::ionic::{AlievPanfilov, IonicModel, MitchellSchaeffer};
+use crate::kinematics::{ActivationLaw, LinearActivation, SaturatingActivation};
+use crate::real::{Precision, Real};
+
+use super::Config;
+
+/// The ionic model (the `[ionic]` table, tagged by `model`), e.g.
+///
+/// ```toml
+/// [ionic]
+/// model = "mitchell-schaeffer"
+/// tau_close = 150.0
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case")]
+pub enum IonicChoice {
+    /// [`AlievPanfilov`] (the paper's; default).
+    AlievPanfilov(AlievPanfilov),
+    /// [`MitchellSchaeffer`] (2003).
+    MitchellSchaeffer(MitchellSchaeffer),
+}
+
+impl Default for IonicChoice {
+    fn default() -> Self {
+        Self::AlievPanfilov(AlievPanfilov::default())
+    }
+}
+
+impl IonicChoice {
+    /// The model's name (`model` of the table).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::AlievPanfilov(_) => "aliev-panfilov",
+            Self::MitchellSchaeffer(_) => "mitchell-schaeffer",
+        }
+    }
+
+    /// Checks the parameters of models whose serde form does not.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::AlievPanfilov(_) => Ok(()),
+            Self::MitchellSchaeffer(m) => m.validate(),
+        }
+    }
+}
+
+/// The tissue's strain energy (the `[material]` table, tagged by `kind`): an
+/// active-strain composition `W(Fe) + U(J)` of a passive law and a volumetric penalty,
+/// e.g.
+///
+/// ```toml
+/// [material]
+/// kind = "holzapfel-ogden"
+/// [material.passive]
+/// a = 2000.0
+/// b = 8.023
+/// a_f = 626237.0
+/// b_f = 16.026
+/// [material.volumetric]
+/// alpha = 1200.0
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MaterialChoice {
+    /// The paper's neo-Hookean law with a quadratic penalty (default: `mu = 2000`,
+    /// `alpha = 1200`).
+    NeoHookeanPenalty {
+        /// `W = mu/2 (I1 - 2 - 2 ln J)`.
+        #[serde(default = "paper_neo_hookean")]
+        passive: NeoHookean,
+        /// `U = alpha/2 (J - 1)^2`.
+        #[serde(default = "paper_penalty")]
+        volumetric: QuadraticPenalty,
+    },
+    /// Holzapfel–Ogden (2009) isotropic and fibre terms with the quadratic penalty
+    /// (default: the 2009 myocardium fit scaled so that `a` is the paper's `mu = 2000`).
+    HolzapfelOgden {
+        /// The Holzapfel–Ogden passive law.
+        #[serde(default = "holzapfel_ogden_paper_units")]
+        passive: HolzapfelOgden,
+        /// `U = alpha/2 (J - 1)^2`.
+        #[serde(default = "paper_penalty")]
+        volumetric: QuadraticPenalty,
+    },
+}
+
+impl Default for MaterialChoice {
+    fn default() -> Self {
+        Self::NeoHookeanPenalty {
+            passive: paper_neo_hookean(),
+            volumetric: paper_penalty(),
+        }
+    }
+}
+
+impl MaterialChoice {
+    /// The kind's name (`kind` of the table).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::NeoHookeanPenalty { .. } => "neo-hookean-penalty",
+            Self::HolzapfelOgden { .. } => "holzapfel-ogden",
+        }
+    }
+}
+
+fn paper_neo_hookean() -> NeoHookean {
+    NeoHookean {
+        mu: PaperMaterial::PAPER_MU,
+    }
+}
+
+fn paper_penalty() -> QuadraticPenalty {
+    QuadraticPenalty {
+        alpha: PaperMaterial::PAPER_ALPHA,
+    }
+}
+
+fn holzapfel_ogden_paper_units() -> HolzapfelOgden {
+    let factor = PaperMaterial::PAPER_MU / HolzapfelOgden::MYOCARDIUM_2009.a();
+    HolzapfelOgden::MYOCARDIUM_2009
+        .scaled(factor)
+        .expect("a positive factor")
+}
+
+/// The activation law `gamma(v)` (the `[activation]` table, tagged by `kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ActivationChoice {
+    /// The paper's `gamma = -beta v` (default `beta = 0.15`).
+    Linear(LinearActivation),
+    /// `gamma = -gamma_max tanh(beta v / gamma_max)`.
+    Saturating(SaturatingActivation),
+}
+
+impl Default for ActivationChoice {
+    fn default() -> Self {
+        Self::Linear(LinearActivation { beta: 0.15 })
+    }
+}
+
+impl ActivationChoice {
+    /// The kind's name (`kind` of the table).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Linear(_) => "linear",
+            Self::Saturating(_) => "saturating",
+        }
+    }
+
+    /// The contraction ratio `beta = -gamma'(0)` (what `--beta` sets).
+    pub fn beta(&self) -> f64 {
+        match self {
+            Self::Linear(law) => law.beta,
+            Self::Saturating(law) => law.beta(),
+        }
+    }
+
+    /// The same law with contraction ratio `beta`.
+    ///
+    /// # Errors
+    /// As the law's constructor ([`SaturatingActivation::try_new`] needs `beta > 0`).
+    pub fn with_beta(self, beta: f64) -> Result<Self> {
+        Ok(match self {
+            Self::Linear(_) => Self::Linear(LinearActivation { beta }),
+            Self::Saturating(law) => {
+                Self::Saturating(SaturatingActivation::try_new(beta, law.gamma_max())?)
+            }
+        })
+    }
+}
+
+/// A computation over the coupled stepper of any models, in any precision: what
+/// [`with_stepper`] runs on the configured ones.
+pub trait StepperVisitor {
+    /// What the computation returns.
+    type Output;
+
+    /// Runs the computation; `build` makes a fresh stepper of the configured models
+    /// (it may be called more than once, e.g. when a checkpoint is found unusable).
+    ///
+    /// # Errors
+    /// The computation's own.
+    fn visit<T, M, E, A>(
+        self,
+        build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
+    ) -> Result<Self::Output>
+    where
+        T: Real,
+        M: IonicModel<T>,
+        E: StrainEnergy,
+        A: ActivationLaw;
+}
+
+/// A computation over any ionic model in any precision: what [`with_ionic_model`] runs
+/// on the configured one.
+pub trait IonicVisitor {
+    /// What the computation returns.
+    type Output;
+
+    /// Runs the computation with `model`.
+    ///
+    /// # Errors
+    /// The computation's own.
+    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<Self::Output>;
+}
+
+/// Runs `visitor` with the ionic model of `config` (`[ionic]`, and for Aliev–Panfilov
+/// `[electrics] kernel`) in precision `precision`: the one place where the model and
+/// the float type are chosen.
+///
+/// # Errors
+/// Invalid model parameters; the visitor's errors.
+pub fn with_ionic_model<V: IonicVisitor>(
+    config: &Config,
+    precision: Precision,
+    visitor: V,
+) -> Result<V::Output> {
+    fn in_precision<T: Real, V: IonicVisitor>(config: &Config, visitor: V) -> Result<V::Output> {
+        config.ionic.validate()?;
+        match &config.ionic {
+            IonicChoice::AlievPanfilov(m) => {
+                visitor.visit(m.configured_in::<T>(config.electrics.kernel))
+            }
+            IonicChoice::MitchellSchaeffer(m) => visitor.visit::<T, _>(*m),
+        }
+    }
+    match precision {
+        Precision::F64 => in_precision::<f64, V>(config, visitor),
+        Precision::F32 => in_precision::<f32, V>(config, visitor),
+    }
+}
+
+/// Runs `visitor` with the coupled stepper of `config`'s models (`[ionic]`,
+/// `[material]`, `[activation]`, `[sac]`) in `[coupling] precision`.
+///
+/// # Errors
+/// As [`with_ionic_model`].
+pub fn with_stepper<V: StepperVisitor>(config: &Config, visitor: V) -> Result<V::Output> {
+    with_ionic_model(
+        config,
+        config.coupling.precision,
+        Materials { config, visitor },
+    )
+}
+
+/// A computation over any strain energy and activation law: what [`with_mechanics`]
+/// runs on the configured ones.
+pub trait MechanicsVisitor {
+    /// What the computation returns.
+    type Output;
+
+    /// Runs the computation with `energy` and `law`.
+    ///
+    /// # Errors
+    /// The computation's own.
+    fn visit<E, A>(self, energy: E, law: A) -> Result<Self::Output>
+    where
+        E: StrainEnergy + Clone,
+        A: ActivationLaw + Clone;
+}
+
+/// Runs `visitor` with the strain energy of `[material]` and the activation law of
+/// `[activation]`.
+///
+/// # Errors
+/// The visitor's errors.
+pub fn with_mechanics<V: MechanicsVisitor>(config: &Config, visitor: V) -> Result<V::Output> {
+    fn with_energy<V: MechanicsVisitor, E: StrainEnergy + Clone>(
+        config: &Config,
+        energy: E,
+        visitor: V,
+    ) -> Result<V::Output> {
+        match config.activation {
+            ActivationChoice::Linear(law) => visitor.visit(energy, law),
+            ActivationChoice::Saturating(law) => visitor.visit(energy, law),
+        }
+    }
+    match config.material {
+        MaterialChoice::NeoHookeanPenalty {
+            passive,
+            volumetric,
+        } => with_energy(config, ActiveStrain::new(passive, volumetric), visitor),
+        MaterialChoice::HolzapfelOgden {
+            passive,
+            volumetric,
+        } => with_energy(config, ActiveStrain::new(passive, volumetric), visitor),
+    }
+}
+
+/// The second stage of [`with_stepper`]: the material and the activation law.
+struct Materials<'a, V> {
+    config: &'a Config,
+    visitor: V,
+}
+
+impl<V: StepperVisitor> IonicVisitor for Materials<'_, V> {
+    type Output = V::Output;
+
+    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<V::Output> {
+        let config = self.config;
+        with_mechanics(
+            config,
+            Build {
+                config,
+                model,
+                visitor: self.visitor,
+                precision: std::marker::PhantomData,
+            },
+        )
+    }
+}
+
+/// The last stage of [`with_stepper`]: hands the visitor a builder of the stepper.
+struct Build<'a, T, M, V> {
+    config: &'a Config,
+    model: M,
+    visitor: V,
+    precision: std::marker::PhantomData<T>,
+}
+
+impl<T: Real, M: IonicModel<T> + Clone, V: StepperVisitor> MechanicsVisitor for Build<'_, T, M, V> {
+    type Output = V::Output;
+
+    fn visit<E, A>(self, energy: E, law: A) -> Result<V::Output>
+    where
+        E: StrainEnergy + Clone,
+        A: ActivationLaw + Clone,
+    {
+        let (config, model) = (self.config, self.model);
+        self.visitor
+            .visit(&mut || coupled_stepper(config, model.clone(), energy.clone(), law.clone()))
+    }
+}
+
+/// The coupled stepper of `config`'s tissue, stepping and SAC with the given models.
+///
+/// # Errors
+/// As [`CoupledStepper::try_new`]; invalid SAC parameters.
+pub fn coupled_stepper<T, M, E, A>(
+    config: &Config,
+    model: M,
+    energy: E,
+    law: A,
+) -> Result<CoupledStepper<M, E, A, T>>
+where
+    T: Real,
+    M: IonicModel<T>,
+    E: StrainEnergy,
+    A: ActivationLaw,
+{
+    let cfg = &config.coupling;
+    let setup = CoupledSetup {
+        grid: config.electrics.grid,
+        spacing: config.mechanics.spacing,
+        conductivity: cfg.conductivity,
+        fibres: FibreField::uniform(Vec2::new(cfg.fibre[0], cfg.fibre[1]))?,
+        stepping: Stepping {
+            dt: config.electrics.dt,
+            mechanics_interval: cfg.mechanics_interval,
+            scheme: config.electrics.scheme,
+        },
+        newton: config.mechanics.newton_options(),
+    };
+    let sac = config.sac;
+    crate::coupled::StretchActivatedCurrent::try_new(sac.gs, sac.form)?;
+    CoupledStepper::try_new(&setup, model, energy, law, sac)
+}
