@@ -16,7 +16,10 @@
 //!
 //! The tissue (paper's neo-Hookean active-strain material, `D = diag(2, 1)`, fibres
 //! along X, periodic 96 x 96 with `h = 2`, mechanics every 4 nodes) starts from a broken
-//! wave, which curls into re-entry that lasts the whole run (t = 1000). Run with
+//! wave, which curls into re-entry that lasts the whole run (t = 1000). The run goes
+//! through the library's `study::Case`, so it gets everything `cardiomech run` writes
+//! (`cmax.csv`, `probes.csv`, `summary.json`, pictures, `fields_end.vts` in
+//! `out/coupled_custom/`) and resumes from its checkpoint if interrupted. Run with
 //! `cargo run --release --example coupled_custom` (about 3 s).
 
 use cardiomech::conduction::Conductivity;
@@ -29,7 +32,10 @@ use cardiomech::fibres::FibreField;
 use cardiomech::ionic::{IonicModel, Scheme};
 use cardiomech::kinematics::LinearActivation;
 use cardiomech::mechanics::NewtonOptions;
-use cardiomech::{Grid, Result};
+use cardiomech::study::{Case, CaseSettings, Config, RUN_CHECKPOINT};
+use cardiomech::{Error, Grid, Result};
+
+use std::path::Path;
 
 /// FitzHugh–Nagumo, Rogers–McCulloch variant (dimensionless).
 struct FitzHughNagumo {
@@ -132,25 +138,50 @@ fn main() -> Result<()> {
         },
         newton: NewtonOptions::default(),
     };
-    let model = FitzHughNagumo::default();
-    let init = broken_wave(&grid, &model)?;
-    let mut stepper = CoupledStepper::try_new(
-        &setup,
-        model,
-        PaperMaterial::paper(),
-        LinearActivation { beta: 0.1 },
-        StretchActivatedCurrent::try_new(0.05, SacForm::Invariant)?,
-    )?;
-    let mut state = stepper.state_from(init);
+    let stepper = || {
+        CoupledStepper::try_new(
+            &setup,
+            FitzHughNagumo::default(),
+            PaperMaterial::paper(),
+            LinearActivation { beta: 0.1 },
+            StretchActivatedCurrent::try_new(0.05, SacForm::Invariant)?,
+        )
+    };
+    let init = broken_wave(&grid, &FitzHughNagumo::default())?;
+
+    // the library's case: Cmax recording, probes, checkpoint and resume, pictures, VTK
+    let mut settings = CaseSettings {
+        t_end: 1000.0, // 1000 intervals of one time unit
+        beta: 0.1,
+        gs: 0.05,
+        identity: "coupled_custom example: FitzHugh-Nagumo, beta 0.1, Gs 0.05".into(),
+        kernel: None,
+        ..CaseSettings::from_config(&Config::default())
+    };
+    settings.output.probes = vec![[0.0, 0.0]];
+    let out = Path::new("out/coupled_custom");
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let checkpoint = out.join(RUN_CHECKPOINT);
+    let mut case = Case::new(stepper()?, init.clone(), settings.clone(), true)?;
+    if checkpoint.exists() && case.resume(&checkpoint).is_err() {
+        case = Case::new(stepper()?, init, settings, true)?; // not this case's: start over
+    }
+    let resumed_at = case.state().tissue.t();
     let mut monitor = ExcitationMonitor::default();
-    let intervals = 1000; // t = 1000 in steps of one time unit
-    stepper.run(&mut state, intervals, &mut [&mut monitor])?;
+    let mut simulation =
+        case.run_observed(Some(&checkpoint), &mut |_, _| {}, &mut [&mut monitor])?;
+    simulation.write_all(out)?;
 
     println!(
-        "{} on a contracting 96 x 96 tissue (h = 2, beta = 0.1, Gs = 0.05), dt = {}, mechanics every {} steps",
-        stepper.ionic().name(),
+        "{} on a contracting 96 x 96 tissue (h = 2, beta = 0.1, Gs = 0.05), dt = {}, mechanics every {} steps{}",
+        FitzHughNagumo::default().name(),
         setup.stepping.dt,
-        setup.stepping.mechanics_interval
+        setup.stepping.mechanics_interval,
+        if resumed_at > 0.0 {
+            format!(", resumed at t = {resumed_at}")
+        } else {
+            String::new()
+        }
     );
     println!("     t   mean v   excited   max|J-1|   Newton");
     for row in monitor.rows.iter().step_by(50) {
@@ -163,25 +194,26 @@ fn main() -> Result<()> {
             row.newton_iterations
         );
     }
-    let peak = monitor
+    if let Some(peak) = monitor
         .rows
         .iter()
         .max_by(|a, b| a.excited.total_cmp(&b.excited))
-        .expect("at least one interval");
-    let still_active = monitor.rows.last().is_some_and(|r| r.excited > 0.0);
+    {
+        println!(
+            "largest excited fraction {:.1} % at t = {:.0}",
+            100.0 * peak.excited,
+            peak.t
+        );
+    }
+    let summary = simulation.summary();
+    let t = &summary.timings;
     println!(
-        "largest excited fraction {:.1} % at t = {:.0}; activity at the end: {}",
-        100.0 * peak.excited,
-        peak.t,
-        if still_active {
-            "yes (re-entry sustained)"
-        } else {
-            "no"
-        }
+        "Cmax analysis: {}; outputs in {}",
+        summary.analysis.indicators.classification.label(),
+        out.display()
     );
-    let t = stepper.timings();
     println!(
-        "time: electrics {:.2} s, mechanics {:.2} s, transfer {:.2} s, observer {:.3} s",
+        "time: electrics {:.2} s, mechanics {:.2} s, transfer {:.2} s, observers {:.3} s",
         t.electrics.as_secs_f64(),
         t.mechanics.as_secs_f64(),
         t.transfer.as_secs_f64(),

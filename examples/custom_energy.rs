@@ -11,17 +11,26 @@
 //! active strain `Jo W(F Fo^-1)` and the volumetric penalty, and the assembler only
 //! sees the resulting [`StrainEnergy`].
 //!
+//! The energy is then used in a coupled run of a 64 x 64 tissue through the library's
+//! `study::Case` (`run_case_with`), which writes what `cardiomech run` writes into
+//! `out/custom_energy/` and resumes from its checkpoint.
+//!
 //! Run: `cargo run --release --example custom_energy`
 
 use cardiomech::constitutive::{
     ActiveStrain, Mat2, MaterialPoint, PaperMaterial, PassiveEnergy, QuadraticPenalty, Response,
     StrainEnergy, Tangent, Vec2,
 };
+use cardiomech::ionic::AlievPanfilov;
+use cardiomech::kinematics::LinearActivation;
 use cardiomech::mechanics::synthetic::spiral_potential;
 use cardiomech::mechanics::{FibreField, NewtonOptions, QuasiStatic};
+use cardiomech::study::{self, CaseSettings, Config, Restart};
 use cardiomech::{Grid, Result};
+use std::path::Path;
 
 /// `W = a / (2 b) (exp(b (I1 - 2)) - 1)`.
+#[derive(Clone, Copy)]
 struct Demiray {
     a: f64,
     b: f64,
@@ -95,5 +104,36 @@ fn main() -> Result<()> {
         .map(|v| -0.2 * v)
         .collect();
     solve("neo-Hookean", PaperMaterial::paper(), grid, &gamma)?;
-    solve("Demiray b=2", demiray, grid, &gamma)
+    solve("Demiray b=2", demiray, grid, &gamma)?;
+
+    // the same energy in a coupled run of the configuration's tissue, through the
+    // library's case: recording, checkpoint and resume, pictures, VTK, summary
+    let mut config = Config::default();
+    config.electrics.grid = Grid::try_new(64, 64, 2.0, [-64.0, -64.0])?;
+    config.coupling.t_end = 100.0;
+    let init = study::prerun_state(&config)?;
+    let model = AlievPanfilov::default().configured_in::<f64>(config.electrics.kernel);
+    let law = LinearActivation {
+        beta: config.beta(),
+    };
+    let settings = CaseSettings {
+        identity: "custom_energy example: Demiray b = 2".into(),
+        ..CaseSettings::from_config(&config)
+    };
+    let out = Path::new("out/custom_energy");
+    let summary = study::run_case_with(
+        &mut || study::coupled_stepper(&config, model, demiray, law),
+        &settings,
+        init,
+        out,
+        Restart::Resume,
+        &mut |_| {},
+    )?;
+    println!(
+        "coupled run with the Demiray material: {}, max |J-1| = {:.4}; outputs in {}",
+        summary.analysis.indicators.classification.label(),
+        summary.max_abs_j_minus_1,
+        out.display()
+    );
+    Ok(())
 }

@@ -186,8 +186,8 @@ mod tests {
     #[test]
     fn saturating_law_rejects_bad_parameters() {
         for (beta, gamma_max) in [
-            (0.0, 0.5),
             (-1.0, 0.5),
+            (f64::INFINITY, 0.5),
             (f64::NAN, 0.5),
             (0.2, 1.0),
             (0.2, 0.0),
@@ -198,6 +198,9 @@ mod tests {
                 Err(Error::InvalidParameter { .. })
             ));
         }
+        // beta = 0 is the law of no contraction (a sweep's base point)
+        let none = SaturatingActivation::try_new(0.0, 0.5).unwrap();
+        assert_eq!(none.gamma(0.8), 0.0);
     }
 
     #[test]

@@ -30,6 +30,28 @@
 //! | [`error`] | the crate's [`Error`] and its checks |
 //!
 //! Fields are plain `Vec<f64>` in the layout documented in [`grid`].
+//!
+//! ## Quick start
+//!
+//! One of the paper's cases (β = 0.2, Gs = 0.3) from Rust, with every output of
+//! `cardiomech run` and resume from its checkpoint:
+//!
+//! ```no_run
+//! use cardiomech::study::{self, Config, Restart};
+//!
+//! let mut config = Config::default(); // or Config::from_toml_file("my.toml")?
+//! config.set_beta(0.2)?;
+//! config.set_gs(0.3);
+//! let init = study::load_or_run_init(&config, "out/init".as_ref())?;
+//! let out = std::path::Path::new("out/run_beta0.2_gs0.3");
+//! let summary = study::run_case(&config, init, out, Restart::Resume, &mut |_| {})?;
+//! println!("{}", summary.analysis.indicators.classification.label());
+//! # Ok::<(), cardiomech::Error>(())
+//! ```
+//!
+//! Models of your own run through the same [`study::Case`]: see `docs/extending.md`,
+//! `examples/coupled_custom.rs` (an ionic model) and `examples/custom_energy.rs` (a
+//! strain energy).
 #![deny(missing_docs)]
 // Negated comparisons (`!(x > 0.0)`) are used on purpose: they are true for NaN, which is
 // how the crate rejects non-finite values in one test.

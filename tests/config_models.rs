@@ -58,6 +58,12 @@ fn each_model_table_parses_into_the_library_types() {
     assert!(matches!(config.activation, ActivationChoice::Saturating(_)));
     assert_eq!(config.beta(), 0.2);
     assert_eq!((config.sac.form, config.gs()), (SacForm::None, 0.3));
+    // a table without its tag is of the default kind
+    let untagged = parse("[activation]\nbeta = 0.2\n[material.passive]\nmu = 1000.0\n").unwrap();
+    assert_eq!(untagged.activation.name(), "linear");
+    assert_eq!(untagged.beta(), 0.2);
+    assert_eq!(untagged.material.name(), "neo-hookean-penalty");
+    assert_ne!(untagged.material, MaterialChoice::default());
     // the defaults are the paper's
     let default = parse("").unwrap();
     assert_eq!(default, Config::default());

@@ -17,9 +17,8 @@
 //!   spiral pair, which persists.
 //!
 //! The refractory variable is the model's [recovery state](IonicModel::recovery_state)
-//! (Aliev–Panfilov's `w`; Mitchell–Schaeffer's gate `h`, refractory at `w_r = 0`); models
-//! without one are
-//! rejected with [`Error::Config`].
+//! (Aliev–Panfilov's `w`; Mitchell–Schaeffer's gate `h`, refractory at `w_r = 0`);
+//! models without one are rejected with [`Error::Config`].
 
 use serde::{Deserialize, Serialize};
 

@@ -227,7 +227,6 @@ where
     A: ActivationLaw,
 {
     create_dir(out)?;
-    let start = Instant::now();
     let checkpoint = out.join(RUN_CHECKPOINT);
     let mut fresh = |init| Case::new(build()?, init, settings.clone(), true);
     let (case, origin) = match (restart, checkpoint.exists()) {
@@ -254,14 +253,11 @@ where
         checkpoint: &checkpoint,
         origin: &origin,
     });
-    let simulation = case.run(Some(&checkpoint), &mut |done, total| {
+    let mut simulation = case.run(Some(&checkpoint), &mut |done, total| {
         events(RunEvent::Progress { done, total })
     })?;
     simulation.write_all(out)?;
-    let mut summary = simulation.into_summary();
-    summary.seconds = start.elapsed().as_secs_f64();
-    write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    Ok(simulation.into_summary())
 }
 
 /// A coupled case ready to run, with the electrical fields in `T`: a stepper of any
@@ -398,9 +394,24 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
     /// # Errors
     /// Numerical errors of the stepper, I/O errors of the checkpoints.
     pub fn run(
+        self,
+        checkpoint: Option<&Path>,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Simulation> {
+        self.run_observed(checkpoint, progress, &mut [])
+    }
+
+    /// [`Case::run`], with the caller's `observers` called after every interval too
+    /// (after the recorder; they do not enter the checkpoints, so an observer that must
+    /// survive a resume keeps its own state).
+    ///
+    /// # Errors
+    /// As [`Case::run`], and the observers' errors.
+    pub fn run_observed(
         mut self,
         checkpoint: Option<&Path>,
         progress: &mut dyn FnMut(u64, u64),
+        observers: &mut [&mut dyn Observer],
     ) -> Result<Simulation> {
         let mut checkpoints = CheckpointObserver {
             meta: self.metadata(),
@@ -413,11 +424,14 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             total: self.intervals,
             progress,
         };
-        let stopped_early = self.stepper.run(
-            &mut self.state,
-            self.intervals,
-            &mut [&mut checkpoints, &mut reporter],
-        )?;
+        let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut reporter];
+        for observer in observers.iter_mut() {
+            let observer: &mut dyn Observer = &mut **observer;
+            all.push(observer);
+        }
+        let stopped_early = self
+            .stepper
+            .run(&mut self.state, self.intervals, &mut all)?;
         let recorder = self.recorder;
         let mut timings = self.earlier;
         timings += *self.stepper.timings();
@@ -443,6 +457,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             recorder,
             summary,
             settings: self.settings,
+            start: self.start,
         })
     }
 }
@@ -458,6 +473,8 @@ pub struct Simulation {
     pub(super) recorder: RunRecorder,
     pub(super) summary: RunSummary,
     settings: CaseSettings,
+    /// When the case was built (for the summary's wall time).
+    start: Instant,
 }
 
 impl Simulation {
@@ -522,15 +539,19 @@ impl Simulation {
         outputs::write_pictures(self, out)
     }
 
-    /// [`Simulation::write_cmax`], [`Simulation::write_probes`] and
-    /// [`Simulation::write_pictures`] into `out`.
+    /// Everything `cardiomech run` writes into `out`: [`Simulation::write_cmax`],
+    /// [`Simulation::write_probes`], [`Simulation::write_pictures`], then
+    /// `summary.json` with `seconds` set to the wall time since the case was built,
+    /// writing included.
     ///
     /// # Errors
-    /// As those.
-    pub fn write_all(&self, out: &Path) -> Result<()> {
+    /// As those; I/O errors.
+    pub fn write_all(&mut self, out: &Path) -> Result<()> {
         self.write_cmax(out)?;
         self.write_probes(out)?;
-        self.write_pictures(out)
+        self.write_pictures(out)?;
+        self.summary.seconds = self.start.elapsed().as_secs_f64();
+        write_json(&out.join("summary.json"), &self.summary)
     }
 }
 

@@ -14,7 +14,7 @@ use crate::grid::Grid;
 use crate::mechanics::MechanicsConfig;
 use crate::real::Precision;
 
-use super::models::{ActivationChoice, IonicChoice, MaterialChoice};
+use super::models::{self, ActivationChoice, IonicChoice, MaterialChoice};
 use super::CaseSettings;
 
 /// The whole configuration of a study (TOML; `cardiomech config --print-default`).
@@ -24,16 +24,19 @@ pub struct Config {
     /// The electrical tissue and the rigid pre-run that makes the initial condition.
     pub electrics: Prerun,
     /// The ionic model, of the pre-run and the coupled run.
+    #[serde(deserialize_with = "models::ionic_table")]
     pub ionic: IonicChoice,
     /// The coupled run.
     pub coupling: Coupling,
     /// The activation law `gamma(v)`.
+    #[serde(deserialize_with = "models::activation_table")]
     pub activation: ActivationChoice,
     /// The stretch-activated current (`kind`: `invariant`, `stretch` or `none`; `gs`).
     pub sac: StretchActivatedCurrent,
     /// The mechanics solver and grid.
     pub mechanics: MechanicsConfig,
     /// The tissue's strain energy.
+    #[serde(deserialize_with = "models::material_table")]
     pub material: MaterialChoice,
     /// The correlation analysis.
     pub analysis: AnalysisConfig,

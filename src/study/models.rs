@@ -4,7 +4,8 @@
 //! (and [`with_ionic_model`] for the rigid pre-run) hands a generic computation the
 //! stepper of the configured models, in the configured precision.
 
-use serde::{Deserialize, Serialize};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::constitutive::{
     ActiveStrain, HolzapfelOgden, NeoHookean, PaperMaterial, QuadraticPenalty, StrainEnergy, Vec2,
@@ -59,6 +60,38 @@ impl IonicChoice {
             Self::MitchellSchaeffer(m) => m.validate(),
         }
     }
+}
+
+/// A tagged table whose tag may be left out: `tag = default` is then implied (so that
+/// `[activation]\nbeta = 0.2` is the linear law), for the `deserialize_with` of the
+/// configuration's model tables.
+fn with_default_tag<'de, D, T>(deserializer: D, tag: &str, default: &str) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: DeserializeOwned,
+{
+    let mut table = toml::Table::deserialize(deserializer)?;
+    table
+        .entry(tag)
+        .or_insert_with(|| toml::Value::String(default.into()));
+    T::deserialize(toml::Value::Table(table)).map_err(serde::de::Error::custom)
+}
+
+/// `[ionic]`, `model = "aliev-panfilov"` when left out.
+pub(super) fn ionic_table<'de, D: Deserializer<'de>>(d: D) -> Result<IonicChoice, D::Error> {
+    with_default_tag(d, "model", "aliev-panfilov")
+}
+
+/// `[material]`, `kind = "neo-hookean-penalty"` when left out.
+pub(super) fn material_table<'de, D: Deserializer<'de>>(d: D) -> Result<MaterialChoice, D::Error> {
+    with_default_tag(d, "kind", "neo-hookean-penalty")
+}
+
+/// `[activation]`, `kind = "linear"` when left out.
+pub(super) fn activation_table<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<ActivationChoice, D::Error> {
+    with_default_tag(d, "kind", "linear")
 }
 
 /// The tissue's strain energy (the `[material]` table, tagged by `kind`): an
