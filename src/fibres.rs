@@ -101,6 +101,28 @@ impl FibreField {
         })
     }
 
+    /// The field at the nodes of a coarse grid `coarse` whose node `(i, j)` is the
+    /// node `(spacing i, spacing j)` of the field's grid `fine` (the mechanics grid of
+    /// the coupled problem): a uniform field is itself, a nodal one keeps the
+    /// directions at those nodes.
+    ///
+    /// # Errors
+    /// As [`FibreField::from_nodal`].
+    pub fn restricted(&self, fine: &Grid, coarse: &Grid, spacing: usize) -> Result<Self> {
+        match &self.directions {
+            Directions::Uniform(_) => Ok(self.clone()),
+            Directions::Nodal(nodal) => {
+                let at_coarse: Vec<Vec2> = (0..coarse.len())
+                    .map(|p| {
+                        let (i, j) = coarse.ij(p);
+                        nodal[fine.idx(i * spacing, j * spacing)]
+                    })
+                    .collect();
+                Self::from_nodal(coarse, &at_coarse)
+            }
+        }
+    }
+
     /// The unit fibre direction at flat index `idx`.
     #[inline]
     pub fn at(&self, idx: usize) -> Vec2 {

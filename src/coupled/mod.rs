@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 pub use sac::{SacForm, SacSource, StretchActivatedCurrent};
 
 use crate::conduction::{Conductivity, DeformedConduction};
-use crate::constitutive::{StrainEnergy, Vec2};
+use crate::constitutive::StrainEnergy;
 use crate::electrics::tissue::{TissueState, TissueStepper};
 use crate::error::{ensure_counts, Error, Result};
 use crate::fd::TensorDiffusion;
@@ -107,12 +107,10 @@ impl CoupledState {
             step: self.intervals,
             ..meta
         };
-        let chk = Checkpoint::new(meta)
-            .with_array("v", self.tissue.v().to_vec())
-            .with_array("states", self.tissue.states().to_vec())
-            .with_array("displacement", self.displacement.clone());
+        let chk = state_arrays::tissue(Checkpoint::new(meta), &self.tissue)
+            .with_array(state_arrays::DISPLACEMENT, self.displacement.clone());
         match &self.previous_displacement {
-            Some(previous) => chk.with_array(PREVIOUS_DISPLACEMENT, previous.clone()),
+            Some(previous) => chk.with_array(state_arrays::PREVIOUS_DISPLACEMENT, previous.clone()),
             None => chk,
         }
     }
@@ -136,18 +134,19 @@ impl CoupledState {
         model: &M,
     ) -> Result<Self> {
         chk.check_grid(grid)?;
-        let v = chk.array_of_len("v", grid.len())?.to_vec();
+        let v = chk.array_of_len(state_arrays::V, grid.len())?.to_vec();
         let states = chk
-            .array_of_len("states", grid.len() * model.n_states())?
+            .array_of_len(state_arrays::STATES, grid.len() * model.n_states())?
             .to_vec();
         let displacement = chk
-            .array_of_len("displacement", 2 * mechanics_grid.len())?
+            .array_of_len(state_arrays::DISPLACEMENT, 2 * mechanics_grid.len())?
             .to_vec();
+        let previous = state_arrays::PREVIOUS_DISPLACEMENT;
         let previous_displacement = chk
             .arrays
             .iter()
-            .any(|(name, _)| name == PREVIOUS_DISPLACEMENT)
-            .then(|| chk.array_of_len(PREVIOUS_DISPLACEMENT, displacement.len()))
+            .any(|(name, _)| name == previous)
+            .then(|| chk.array_of_len(previous, displacement.len()))
             .transpose()?
             .map(<[f64]>::to_vec);
         let rounded = |f: Vec<f64>| f.into_iter().map(T::narrow).collect::<Vec<T>>();
@@ -162,8 +161,27 @@ impl CoupledState {
     }
 }
 
-/// Checkpoint array of [`CoupledState::previous_displacement`].
-const PREVIOUS_DISPLACEMENT: &str = "previous_displacement";
+/// The names of a state's arrays in a checkpoint (`docs/outputs.md`), defined once for
+/// every writer and reader (the coupled state, the cached initial condition).
+pub mod state_arrays {
+    use crate::electrics::tissue::TissueState;
+    use crate::io::Checkpoint;
+
+    /// The potential `v`.
+    pub const V: &str = "v";
+    /// The ionic states, cell-major.
+    pub const STATES: &str = "states";
+    /// The displacement at the mechanics nodes, interleaved.
+    pub const DISPLACEMENT: &str = "displacement";
+    /// [`super::CoupledState::previous_displacement`].
+    pub const PREVIOUS_DISPLACEMENT: &str = "previous_displacement";
+
+    /// `chk` with the electrical state's arrays [`V`] and [`STATES`].
+    pub fn tissue(chk: Checkpoint, tissue: &TissueState) -> Checkpoint {
+        chk.with_array(V, tissue.v().to_vec())
+            .with_array(STATES, tissue.states().to_vec())
+    }
+}
 
 /// Wall time spent in each part of a coupled run.
 ///
@@ -343,18 +361,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         let coarse = *transfer.coarse();
         let fibres = setup.fibres.clone();
         let conduction = DeformedConduction::try_new(grid, setup.conductivity, fibres.clone())?;
-        let mechanics_fibres = match fibres.nodal() {
-            None => fibres.clone(),
-            Some(nodal) => {
-                let at_coarse: Vec<Vec2> = (0..coarse.len())
-                    .map(|p| {
-                        let (i, j) = coarse.ij(p);
-                        nodal[grid.idx(i * setup.spacing, j * setup.spacing)]
-                    })
-                    .collect();
-                FibreField::from_nodal(&coarse, &at_coarse)?
-            }
-        };
+        let mechanics_fibres = fibres.restricted(&grid, &coarse, setup.spacing)?;
         let rigid = conduction.rigid_operator()?.to_precision();
         let tissue =
             TissueStepper::try_new(ionic, rigid, setup.stepping.scheme, setup.stepping.dt)?;

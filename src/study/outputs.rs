@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::analysis::CmaxTrace;
-use crate::coupled::CoupledState;
+use crate::coupled::{state_arrays, CoupledState};
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -28,11 +28,9 @@ pub fn write_checkpoint(
     tissue: &TissueState,
     displacement: Option<&[f64]>,
 ) -> Result<()> {
-    let mut chk = Checkpoint::new(meta)
-        .with_array("v", tissue.v().to_vec())
-        .with_array("states", tissue.states().to_vec());
+    let mut chk = state_arrays::tissue(Checkpoint::new(meta), tissue);
     if let Some(u) = displacement {
-        chk = chk.with_array("displacement", u.to_vec());
+        chk = chk.with_array(state_arrays::DISPLACEMENT, u.to_vec());
     }
     chk.write(path)
 }

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::coupled::state_arrays;
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
 use crate::electrics::protocol::Prerun;
 use crate::electrics::tissue::TissueState;
@@ -157,8 +158,8 @@ fn read_init_cache(config: &Config, path: &Path, key: &str) -> Result<Option<Tis
         return Ok(None);
     }
     let grid = config.electrics.grid;
-    let v = chk.array_of_len("v", grid.len())?.to_vec();
-    let states = chk.array("states")?.to_vec();
+    let v = chk.array_of_len(state_arrays::V, grid.len())?.to_vec();
+    let states = chk.array(state_arrays::STATES)?.to_vec();
     let fields = FromFields {
         grid,
         t: chk.meta.time,
