@@ -18,14 +18,18 @@
 //! [`CoupledState::from_checkpoint`] and [`CoupledStepper::resume`]) is bitwise
 //! identical to one that never stopped (`tests/restart.rs`).
 
+mod observe;
 pub mod sac;
+mod state;
 
 use std::any::Any;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
+pub use observe::{IntervalReport, Observer, Sample, Timings};
 pub use sac::{SacForm, SacSource, StretchActivatedCurrent};
+pub use state::{state_arrays, CoupledState};
 
 use crate::conduction::{Conductivity, DeformedConduction};
 use crate::constitutive::StrainEnergy;
@@ -34,7 +38,6 @@ use crate::error::{ensure_counts, Error, Result};
 use crate::fd::TensorDiffusion;
 use crate::fibres::FibreField;
 use crate::grid::Grid;
-use crate::io::{Checkpoint, Metadata};
 use crate::ionic::{IonicModel, Scheme};
 use crate::kinematics::ActivationLaw;
 use crate::mechanics::{NewtonOptions, NewtonReport, QuasiStatic};
@@ -79,223 +82,6 @@ impl Stepping {
             });
         }
         Ok(())
-    }
-}
-
-/// The state of a coupled simulation: everything a restart needs.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CoupledState {
-    /// Time, potential and ionic states on the electrical grid.
-    pub tissue: TissueState,
-    /// Displacement on the mechanics grid, interleaved `[u_X, u_Y]` per node.
-    pub displacement: Vec<f64>,
-    /// The displacement of the solve before the last one, once there were two: the
-    /// next solve starts from the extrapolation `2 displacement - previous_displacement`
-    /// ([`QuasiStatic::solve_extrapolated`]), the first two from `displacement`.
-    pub previous_displacement: Option<Vec<f64>>,
-    /// Mechanics intervals completed.
-    pub intervals: u64,
-}
-
-impl CoupledState {
-    /// The state as a checkpoint (`docs/outputs.md`): metadata `meta` with its time and
-    /// step set to the state's time and intervals, and the arrays `v`, `states`
-    /// (cell-major), `displacement` and, if any, `previous_displacement` (interleaved).
-    pub fn to_checkpoint(&self, meta: Metadata) -> Checkpoint {
-        let meta = Metadata {
-            time: self.tissue.t(),
-            step: self.intervals,
-            ..meta
-        };
-        let chk = state_arrays::tissue(Checkpoint::new(meta), &self.tissue)
-            .with_array(state_arrays::DISPLACEMENT, self.displacement.clone());
-        match &self.previous_displacement {
-            Some(previous) => chk.with_array(state_arrays::PREVIOUS_DISPLACEMENT, previous.clone()),
-            None => chk,
-        }
-    }
-
-    /// The state stored by [`CoupledState::to_checkpoint`], bit for bit, for `model`
-    /// on the electrical `grid` and the `mechanics_grid` (the fields rounded to the
-    /// model's precision `T`: exact for a checkpoint of a stepper in `T`). A checkpoint without
-    /// `previous_displacement` (one written before the first solve, or by a version
-    /// without the predictor) gives `None`: the next solve then starts from
-    /// `displacement`, a run continued from it is not bitwise the uninterrupted one.
-    ///
-    /// # Errors
-    /// [`Error::Format`] if an array is missing or has the wrong length, or the
-    /// checkpoint's grid is not `grid`; [`Error::ShapeMismatch`] or
-    /// [`Error::NonFinite`] for states that do not fit `model` (an ionic model in any
-    /// precision `T`: it gives the number of states per node).
-    pub fn from_checkpoint<T: Real, M: IonicModel<T> + ?Sized>(
-        chk: &Checkpoint,
-        grid: &Grid,
-        mechanics_grid: &Grid,
-        model: &M,
-    ) -> Result<Self> {
-        chk.check_grid(grid)?;
-        let v = chk.array_of_len(state_arrays::V, grid.len())?.to_vec();
-        let states = chk
-            .array_of_len(state_arrays::STATES, grid.len() * model.n_states())?
-            .to_vec();
-        let displacement = chk
-            .array_of_len(state_arrays::DISPLACEMENT, 2 * mechanics_grid.len())?
-            .to_vec();
-        let previous = state_arrays::PREVIOUS_DISPLACEMENT;
-        let previous_displacement = chk
-            .arrays
-            .iter()
-            .any(|(name, _)| name == previous)
-            .then(|| chk.array_of_len(previous, displacement.len()))
-            .transpose()?
-            .map(<[f64]>::to_vec);
-        let rounded = |f: Vec<f64>| f.into_iter().map(T::narrow).collect::<Vec<T>>();
-        let tissue =
-            TissueState::from_fields(grid, model, chk.meta.time, rounded(v), rounded(states))?;
-        Ok(Self {
-            tissue: tissue.to_precision()?,
-            displacement,
-            previous_displacement,
-            intervals: chk.meta.step,
-        })
-    }
-}
-
-/// The names of a state's arrays in a checkpoint (`docs/outputs.md`), defined once for
-/// every writer and reader (the coupled state, the cached initial condition).
-pub mod state_arrays {
-    use crate::electrics::tissue::TissueState;
-    use crate::io::Checkpoint;
-
-    /// The potential `v`.
-    pub const V: &str = "v";
-    /// The ionic states, cell-major.
-    pub const STATES: &str = "states";
-    /// The displacement at the mechanics nodes, interleaved.
-    pub const DISPLACEMENT: &str = "displacement";
-    /// [`super::CoupledState::previous_displacement`].
-    pub const PREVIOUS_DISPLACEMENT: &str = "previous_displacement";
-
-    /// `chk` with the electrical state's arrays [`V`] and [`STATES`].
-    pub fn tissue(chk: Checkpoint, tissue: &TissueState) -> Checkpoint {
-        chk.with_array(V, tissue.v().to_vec())
-            .with_array(STATES, tissue.states().to_vec())
-    }
-}
-
-/// Wall time spent in each part of a coupled run.
-///
-/// Each field is the wall time of its part. [`CoupledStepper::run`] solves the
-/// mechanics of an interval (restriction and solve) while the observers of the previous
-/// one run, so there the four can add up to more than the run's wall time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Timings {
-    /// Electrical steps.
-    #[serde(with = "seconds")]
-    pub electrics: Duration,
-    /// Mechanics solves.
-    #[serde(with = "seconds")]
-    pub mechanics: Duration,
-    /// Restriction, prolongation, conduction tensor and SAC refresh.
-    #[serde(with = "seconds")]
-    pub transfer: Duration,
-    /// Observers (correlation analysis, probes, snapshots).
-    #[serde(with = "seconds")]
-    pub analysis: Duration,
-}
-
-impl std::ops::AddAssign for Timings {
-    fn add_assign(&mut self, other: Self) {
-        self.electrics += other.electrics;
-        self.mechanics += other.mechanics;
-        self.transfer += other.transfer;
-        self.analysis += other.analysis;
-    }
-}
-
-impl Timings {
-    /// The four times in seconds: electrics, mechanics, transfer, analysis.
-    pub fn to_seconds(&self) -> [f64; 4] {
-        [self.electrics, self.mechanics, self.transfer, self.analysis].map(|d| d.as_secs_f64())
-    }
-
-    /// Timings from [`Timings::to_seconds`]' order.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] for a negative or non-finite time.
-    pub fn from_seconds(seconds: [f64; 4]) -> Result<Self> {
-        let [electrics, mechanics, transfer, analysis] = seconds.map(|s| {
-            Duration::try_from_secs_f64(s).map_err(|_| Error::InvalidParameter {
-                name: "time spent",
-                value: s,
-                reason: "must be finite and >= 0 seconds",
-            })
-        });
-        Ok(Self {
-            electrics: electrics?,
-            mechanics: mechanics?,
-            transfer: transfer?,
-            analysis: analysis?,
-        })
-    }
-}
-
-/// A [`Duration`] as a number of seconds in serialised files.
-mod seconds {
-    use serde::Deserialize;
-    use std::time::Duration;
-
-    pub fn serialize<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_f64(d.as_secs_f64())
-    }
-
-    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
-        Duration::try_from_secs_f64(f64::deserialize(d)?).map_err(serde::de::Error::custom)
-    }
-}
-
-/// What one mechanics interval did.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IntervalReport {
-    /// The mechanics solve at the start of the interval.
-    pub newton: NewtonReport,
-    /// `max |J - 1|` over the electrical nodes.
-    pub max_abs_j_minus_1: f64,
-    /// `mean |J - 1|` over the electrical nodes.
-    pub mean_abs_j_minus_1: f64,
-}
-
-/// What an observer sees at the end of each mechanics interval.
-#[derive(Clone, Copy, Debug)]
-pub struct Sample<'a> {
-    /// The state at the end of the interval.
-    pub state: &'a CoupledState,
-    /// The electrical grid.
-    pub grid: &'a Grid,
-    /// The mechanics grid.
-    pub mechanics_grid: &'a Grid,
-    /// The deformation used during the interval, at the electrical nodes.
-    pub deformation: &'a Deformation,
-    /// The interval's report.
-    pub report: &'a IntervalReport,
-    /// Wall time the stepper has spent so far (observers of this sample excluded).
-    pub timings: &'a Timings,
-}
-
-/// Watches a coupled run without editing the stepper (argmin's observers).
-pub trait Observer {
-    /// Called once per mechanics interval, after its electrical steps.
-    ///
-    /// # Errors
-    /// An error stops the run and is returned by [`CoupledStepper::run`].
-    fn observe(&mut self, sample: &Sample<'_>) -> Result<()>;
-
-    /// Whether the rest of the run is not needed, from what the observer has seen so
-    /// far (e.g. the activity has died out). [`CoupledStepper::run`] asks before every
-    /// interval and ends the run early if any observer says so. Default: never.
-    fn wants_stop(&self) -> bool {
-        false
     }
 }
 
