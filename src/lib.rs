@@ -22,6 +22,7 @@
 //! | [`fibres`] | fibre fields: uniform or one direction per node |
 //! | [`transfer`] | restriction and prolongation between the electrical and mechanics grids, the deformation at the electrical nodes |
 //! | [`conduction`] | the diffusion tensor in the deformed configuration |
+//! | [`sac`] | the stretch-activated current's formula (eq. (16)), for the cell and the tissue |
 //! | [`coupled`] | the coupled stepper of any ionic model, strain energy, activation law and SAC, its observers |
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
 //! | [`study`] | configuration, the cached initial condition, one coupled case of any models (record, checkpoint, resume, outputs) |
@@ -72,6 +73,7 @@ pub mod ionic;
 pub mod kinematics;
 pub mod mechanics;
 pub mod real;
+pub mod sac;
 pub mod study;
 pub mod sweep;
 pub mod transfer;

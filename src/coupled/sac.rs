@@ -1,4 +1,5 @@
-//! The stretch-activated current (paper eq. (16)–(17), SPEC §1).
+//! The stretch-activated current as a source of the tissue stepper (the formula:
+//! [`crate::sac`]).
 //!
 //! `I_sac = g(X) (v - 1)` with a conductance field `g >= 0` computed once per mechanics
 //! interval from the fibre stretch invariant `Ic = |F n|^2` at every electrical node:
@@ -13,72 +14,10 @@
 //! `dv/dt = ... - I_sac`, explicitly in `v^n` (eq. (29)).
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::electrics::tissue::Source;
-use crate::error::{ensure_non_negative, Result};
 use crate::real::Real;
-
-/// Which strain measure drives the stretch-activated current.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SacForm {
-    /// `Gs (Ic - 1)(v - 1)` for `Ic > 1` (paper eq. (16)).
-    #[default]
-    Invariant,
-    /// `Gs (lambda - 1)(v - 1)` for `lambda = |F n| > 1` (the SAC literature).
-    Stretch,
-    /// No stretch-activated current.
-    None,
-}
-
-/// Parameters of the stretch-activated current.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct StretchActivatedCurrent {
-    /// Conductance `Gs` (paper: 0 ... 0.5).
-    pub gs: f64,
-    /// Strain measure (`kind` in a configuration's `[sac]` table).
-    #[serde(default, rename = "kind", alias = "form")]
-    pub form: SacForm,
-}
-
-impl Default for StretchActivatedCurrent {
-    /// The paper's form with the conductance of its Fig. 1 run, `Gs = 0.15`.
-    fn default() -> Self {
-        Self {
-            gs: 0.15,
-            form: SacForm::Invariant,
-        }
-    }
-}
-
-impl StretchActivatedCurrent {
-    /// A SAC of conductance `gs` and the given form.
-    ///
-    /// # Errors
-    /// [`crate::Error::InvalidParameter`] if `gs` is negative or not finite.
-    pub fn try_new(gs: f64, form: SacForm) -> Result<Self> {
-        ensure_non_negative("gs", gs)?;
-        Ok(Self { gs, form })
-    }
-
-    /// The conductance `g(Ic) >= 0` such that `I_sac = g (v - 1)`.
-    #[inline]
-    pub fn conductance(&self, ic: f64) -> f64 {
-        match self.form {
-            SacForm::Invariant => self.gs * (ic - 1.0).max(0.0),
-            SacForm::Stretch => self.gs * (ic.sqrt() - 1.0).max(0.0),
-            SacForm::None => 0.0,
-        }
-    }
-
-    /// The current `I_sac(v, Ic)`.
-    #[inline]
-    pub fn current(&self, v: f64, ic: f64) -> f64 {
-        self.conductance(ic) * (v - 1.0)
-    }
-}
+pub use crate::sac::{SacForm, StretchActivatedCurrent};
 
 /// The SAC as a per-cell [`Source`] of the tissue stepper: holds the conductance field
 /// `g` on the electrical grid, refilled from `Ic` every mechanics interval, for fields of

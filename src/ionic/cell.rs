@@ -16,18 +16,20 @@
 
 use super::{is_blow_up, IonicModel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
+use crate::sac::{SacForm, StretchActivatedCurrent};
 
-/// Contribution of the stretch-activated current to `dv/dt` (paper eq. (16), SPEC §1):
-/// `-Gs (Ic - 1)(v - 1)` if `Ic > 1`, else `0`. `Ic = |F n|^2` is the squared fibre
-/// stretch, so `Ic - 1 ~ 2 (lambda - 1)`: this `Gs` is about half the `Gs` of SAC forms
-/// written with `lambda - 1`.
+/// Contribution of the paper's stretch-activated current to `dv/dt` (eq. (16), SPEC
+/// §1): `-Gs (Ic - 1)(v - 1)` if `Ic > 1`, else `0`, i.e.
+/// [`StretchActivatedCurrent::source`] of the invariant form. `Ic = |F n|^2` is the
+/// squared fibre stretch, so `Ic - 1 ~ 2 (lambda - 1)`: this `Gs` is about half the `Gs`
+/// of SAC forms written with `lambda - 1`.
 #[inline]
 pub fn sac_source(gs: f64, ic: f64, v: f64) -> f64 {
-    if ic > 1.0 {
-        -gs * (ic - 1.0) * (v - 1.0)
-    } else {
-        0.0
+    StretchActivatedCurrent {
+        gs,
+        form: SacForm::Invariant,
     }
+    .source(v, ic)
 }
 
 /// A fixed stretch applied to a cell: SAC conductance `gs` and stretch measure `ic`.
