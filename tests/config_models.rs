@@ -198,6 +198,15 @@ fn run_with_every_ionic_model_and_material_runs_to_the_end() {
             for file in ["cmax.csv", "probes.csv", "fields_end.vts", "v_end.png"] {
                 assert!(out.join(file).is_file(), "{ionic} {material}: {file}");
             }
+            // the folder can be reproduced: its complete configuration, t_end, version
+            assert_eq!(summary["t_end"], 10.0);
+            assert_eq!(summary["version"], env!("CARGO_PKG_VERSION"));
+            let written = Config::from_toml_file(out.join("config.toml")).unwrap();
+            let mut expected = Config::from_toml_file(&config).unwrap();
+            expected.set_beta(0.2).unwrap();
+            expected.set_gs(0.3);
+            expected.coupling.t_end = 10.0;
+            assert_eq!(written, expected.resolved(), "{ionic} {material}");
         }
     }
     // the two models' initial conditions are kept apart in the init directory

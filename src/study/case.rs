@@ -143,6 +143,12 @@ pub struct RunSummary {
     /// The CPU the run (or its last part, after a resume) ran on (brand string).
     #[serde(default)]
     pub cpu: String,
+    /// The configured length of the run (`[coupling] t_end`, time units).
+    #[serde(default)]
+    pub t_end: f64,
+    /// Version of cardiomech that wrote the summary.
+    #[serde(default)]
+    pub version: String,
 }
 
 /// How [`run_case_with`] treats a checkpoint left in its output directory by an
@@ -448,6 +454,8 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             seconds: self.start.elapsed().as_secs_f64(),
             kernel: self.settings.kernel,
             cpu: Cpu::host().model_name.clone(),
+            t_end: self.settings.t_end,
+            version: env!("CARGO_PKG_VERSION").into(),
         };
         Ok(Simulation {
             grid: *self.stepper.grid(),

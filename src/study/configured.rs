@@ -77,7 +77,7 @@ pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
 
 /// The case of `config` ([`run_case_with`] of its models, [`with_stepper`], and
 /// [`CaseSettings::from_config`]): runs it from `init` and writes its outputs into
-/// `out`, resuming from a checkpoint of the same case there unless `restart` is
+/// `out`, with the complete configuration as `config.toml` ([`RUN_CONFIG`]), resuming from a checkpoint of the same case there unless `restart` is
 /// [`Restart::Fresh`].
 ///
 /// # Errors
@@ -108,6 +108,10 @@ pub fn run_case(
     }
     config.validate()?;
     ensure_run_fits(config)?;
+    // the configuration beside the results, so that the folder can be reproduced
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let text = config.resolved().to_toml_complete();
+    crate::io::write_atomic(out.join(RUN_CONFIG), text.as_bytes())?;
     let settings = CaseSettings::from_config(config);
     with_stepper(
         config,
@@ -120,6 +124,10 @@ pub fn run_case(
         },
     )
 }
+
+/// Name of the complete configuration [`run_case`] writes beside its results (the
+/// configuration with the kernel resolved, every key written).
+pub const RUN_CONFIG: &str = "config.toml";
 
 /// What [`simulate`] keeps or writes besides the summary and the `Cmax` trace.
 #[derive(Clone, Copy, Debug, Default)]

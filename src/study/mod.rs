@@ -34,7 +34,7 @@ pub use case::{
 pub use config::{Config, Coupling, Output, MOVED_KEYS, TABLE_COMMENTS};
 pub use configured::{
     ensure_run_fits, paper_stepper, paper_stepper_in, run_case, simulate, PaperStepper,
-    SimulateOptions, RUN_BYTES_PER_NODE,
+    SimulateOptions, RUN_BYTES_PER_NODE, RUN_CONFIG,
 };
 pub use models::{
     coupled_stepper, with_ionic_model, with_mechanics, with_stepper, ActivationChoice, IonicChoice,
