@@ -71,6 +71,24 @@ fn each_model_table_parses_into_the_library_types() {
 }
 
 #[test]
+fn each_choice_is_named_by_its_tag() {
+    let tag = |value: toml::Table, key: &str| value[key].as_str().unwrap().to_string();
+    let config = parse(
+        "[ionic]\nmodel = \"mitchell-schaeffer\"\n[material]\nkind = \"holzapfel-ogden\"\n\
+         [activation]\nkind = \"saturating\"\nbeta = 0.2\ngamma_max = 0.4\n",
+    )
+    .unwrap();
+    for config in [Config::default(), config] {
+        let ionic = toml::Table::try_from(config.ionic).unwrap();
+        assert_eq!(tag(ionic, "model"), config.ionic.name());
+        let material = toml::Table::try_from(config.material).unwrap();
+        assert_eq!(tag(material, "kind"), config.material.name());
+        let activation = toml::Table::try_from(config.activation).unwrap();
+        assert_eq!(tag(activation, "kind"), config.activation.name());
+    }
+}
+
+#[test]
 fn unknown_keys_and_kinds_are_refused_with_their_name() {
     for (text, word) in [
         (

@@ -106,13 +106,11 @@ pub fn run_case(
             run_case_with(build, settings, self.init, out, self.restart, self.events)
         }
     }
-    config.validate()?;
-    ensure_run_fits(config)?;
+    let settings = checked_settings(config)?;
     // the configuration beside the results, so that the folder can be reproduced
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let text = config.resolved().to_toml_complete();
     crate::io::write_atomic(out.join(RUN_CONFIG), text.as_bytes())?;
-    let settings = CaseSettings::from_config(config);
     with_stepper(
         config,
         RunCase {
@@ -123,6 +121,14 @@ pub fn run_case(
             events,
         },
     )
+}
+
+/// The settings of the case of `config`, after checking that it is valid and fits in
+/// memory ([`Config::validate`], [`ensure_run_fits`]).
+fn checked_settings(config: &Config) -> Result<CaseSettings> {
+    config.validate()?;
+    ensure_run_fits(config)?;
+    Ok(CaseSettings::from_config(config))
 }
 
 /// Name of the complete configuration [`run_case`] writes beside its results (the
@@ -169,9 +175,7 @@ pub fn simulate(
                 .run(self.options.checkpoint, self.progress)
         }
     }
-    config.validate()?;
-    ensure_run_fits(config)?;
-    let settings = CaseSettings::from_config(config);
+    let settings = checked_settings(config)?;
     with_stepper(
         config,
         Simulate {

@@ -42,11 +42,11 @@ impl Default for IonicChoice {
 }
 
 impl IonicChoice {
-    /// The model's name (`model` of the table).
-    pub fn name(&self) -> &'static str {
+    /// The model's name ([`IonicModel::name`], the `model` of the table).
+    pub fn name(&self) -> &str {
         match self {
-            Self::AlievPanfilov(_) => "aliev-panfilov",
-            Self::MitchellSchaeffer(_) => "mitchell-schaeffer",
+            Self::AlievPanfilov(m) => IonicModel::<f64>::name(m),
+            Self::MitchellSchaeffer(m) => IonicModel::<f64>::name(m),
         }
     }
 
