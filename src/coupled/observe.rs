@@ -11,10 +11,12 @@ use crate::mechanics::NewtonReport;
 use crate::transfer::Deformation;
 
 use super::CoupledState;
+#[cfg(doc)]
+use super::CoupledStepper;
 
 /// Wall time spent in each part of a coupled run.
 ///
-/// Each field is the wall time of its part. [`CoupledStepper::run`](super::CoupledStepper::run) solves the
+/// Each field is the wall time of its part. [`CoupledStepper::run`] solves the
 /// mechanics of an interval (restriction and solve) while the observers of the previous
 /// one run, so there the four can add up to more than the run's wall time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -117,11 +119,11 @@ pub trait Observer {
     /// Called once per mechanics interval, after its electrical steps.
     ///
     /// # Errors
-    /// An error stops the run and is returned by [`CoupledStepper::run`](super::CoupledStepper::run).
+    /// An error stops the run and is returned by [`CoupledStepper::run`].
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()>;
 
     /// Whether the rest of the run is not needed, from what the observer has seen so
-    /// far (e.g. the activity has died out). [`CoupledStepper::run`](super::CoupledStepper::run) asks before every
+    /// far (e.g. the activity has died out). [`CoupledStepper::run`] asks before every
     /// interval and ends the run early if any observer says so. Default: never.
     fn wants_stop(&self) -> bool {
         false

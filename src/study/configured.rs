@@ -77,8 +77,8 @@ pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
 
 /// The case of `config` ([`run_case_with`] of its models, [`with_stepper`], and
 /// [`CaseSettings::from_config`]): runs it from `init` and writes its outputs into
-/// `out`, with the complete configuration as `config.toml` ([`RUN_CONFIG`]), resuming from a checkpoint of the same case there unless `restart` is
-/// [`Restart::Fresh`].
+/// `out`, with the complete configuration as `config.toml` ([`RUN_CONFIG`]), resuming
+/// from a checkpoint of the same case there unless `restart` is [`Restart::Fresh`].
 ///
 /// # Errors
 /// Invalid configuration; as [`run_case_with`].
