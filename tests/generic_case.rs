@@ -100,13 +100,9 @@ fn settings() -> CaseSettings {
     settings
 }
 
+/// A fresh directory for one test of this suite.
 fn fresh_dir(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("generic-case-tests")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::fresh_dir("generic-case-tests", name)
 }
 
 /// Runs the Mitchell–Schaeffer case into `out`: its summary and where it started from.

@@ -30,14 +30,9 @@ fn small_config() -> Config {
     config
 }
 
-/// A fresh directory for one test under Cargo's per-target temporary directory.
+/// A fresh directory for one test of this suite.
 fn fresh_dir(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("restart-tests")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::fresh_dir("restart-tests", name)
 }
 
 /// The initial condition of `small_config`, in the `init` directory layout.

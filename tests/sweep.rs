@@ -156,14 +156,9 @@ fn small_plan() -> SweepPlan {
     SweepPlan::new(small_config(), BETA.parse().unwrap(), GS.parse().unwrap())
 }
 
-/// A fresh directory for one test under Cargo's per-target temporary directory.
+/// A fresh directory for one test of this suite.
 fn fresh_dir(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sweep-tests")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::fresh_dir("sweep-tests", name)
 }
 
 /// The shared initial condition and the uninterrupted reference sweep (jobs 2).

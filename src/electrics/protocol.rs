@@ -350,7 +350,6 @@ impl Prerun {
     /// # Errors
     /// As [`Prerun::run_with`].
     pub fn run_paper_in<T: Real>(&self) -> Result<TissueState<T>> {
-        self.protocol
-            .run(&mut self.paper_stepper_in::<T>()?, self.t_end)
+        self.run_with(AlievPanfilov::default().configured_in::<T>(self.kernel))
     }
 }

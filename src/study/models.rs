@@ -411,7 +411,6 @@ where
         },
         newton: config.mechanics.newton_options(),
     };
-    let sac = config.sac;
-    crate::coupled::StretchActivatedCurrent::try_new(sac.gs, sac.form)?;
+    let sac = crate::coupled::StretchActivatedCurrent::try_new(config.sac.gs, config.sac.form)?;
     CoupledStepper::try_new(&setup, model, energy, law, sac)
 }
