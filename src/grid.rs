@@ -218,6 +218,42 @@ impl Grid {
         )
     }
 
+    /// The shortest periodic image of the displacement `d = [dX, dY]` between two
+    /// points: each component wrapped to `[-L/2, L/2)` of the grid's extent `L`.
+    #[inline]
+    pub fn minimal_image(&self, d: [f64; 2]) -> [f64; 2] {
+        let [lx, ly] = self.extent();
+        [
+            d[0] - lx * (d[0] / lx).round(),
+            d[1] - ly * (d[1] / ly).round(),
+        ]
+    }
+
+    /// The point `p` moved by whole periods into `[x0, x0 + Lx) x [y0, y0 + Ly)`.
+    #[inline]
+    pub fn wrap_point(&self, p: [f64; 2]) -> [f64; 2] {
+        let [lx, ly] = self.extent();
+        let [x0, y0] = self.origin;
+        [
+            x0 + (p[0] - x0).rem_euclid(lx),
+            y0 + (p[1] - y0).rem_euclid(ly),
+        ]
+    }
+
+    /// The periodic bilinear interpolant at the point `p` of the nodal field whose value
+    /// at the flat index `k` is `field(k)`: with `(i, j)` the cell of `p` and
+    /// `(s, t)` in `[0, 1)` its offsets in units of `h`,
+    /// `(1-s)(1-t) f_ij + s(1-t) f_i+1,j + (1-s)t f_i,j+1 + st f_i+1,j+1`.
+    pub fn bilinear(&self, p: [f64; 2], field: impl Fn(usize) -> f64) -> f64 {
+        let [x, y] = self.wrap_point(p);
+        let (u, w) = ((x - self.origin[0]) / self.h, (y - self.origin[1]) / self.h);
+        let (i, j) = (u.floor(), w.floor());
+        let (s, t) = (u - i, w - j);
+        let (i, j) = (i as isize, j as isize);
+        let f = |di: isize, dj: isize| field(self.wrap(i + di, j + dj));
+        (1.0 - t) * ((1.0 - s) * f(0, 0) + s * f(1, 0)) + t * ((1.0 - s) * f(0, 1) + s * f(1, 1))
+    }
+
     /// A field of zeros on this grid.
     pub fn zeros(&self) -> Vec<f64> {
         vec![0.0; self.len()]

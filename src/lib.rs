@@ -25,6 +25,7 @@
 //! | [`sac`] | the stretch-activated current's formula (eq. (16)), for the cell and the tissue |
 //! | [`coupled`] | the coupled stepper of any ionic model, strain energy, activation law and SAC, its observers |
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
+//! | [`measure`] | what researchers measure on a run: spiral tips over time |
 //! | [`study`] | configuration, the cached initial condition, one coupled case of any models (record, checkpoint, resume, outputs) |
 //! | [`sweep`] | the `(beta, Gs)` stability map: resumable, parallel, sharded |
 //! | [`io`] | NPY, checkpoints, pictures, VTK |
@@ -71,6 +72,7 @@ pub mod host;
 pub mod io;
 pub mod ionic;
 pub mod kinematics;
+pub mod measure;
 pub mod mechanics;
 pub mod real;
 pub mod sac;

@@ -163,6 +163,11 @@ pub fn wavelengths(grid: &Grid, v: &[f64], level: f64) -> Result<Wavelengths> {
 pub struct Tip {
     /// Position `[X, Y]`: the centre of the plaquette that carries the charge.
     pub position: [f64; 2],
+    /// Position `[X, Y]` to sub-grid accuracy: the point of the plaquette where the
+    /// bilinear interpolants of `v - v*` and `w - w*` both vanish, the singular point
+    /// of the phase ([`singular_point`]; the plaquette centre if there is none inside).
+    /// Inside the grid's period, like `position`.
+    pub core: [f64; 2],
     /// Topological charge: `+1` when the phase increases counter-clockwise around the tip
     /// (X right, Y up), `-1` otherwise.
     pub charge: i32,
@@ -170,7 +175,7 @@ pub struct Tip {
     pub plaquette: (usize, usize),
 }
 
-/// Phase-singularity detection on the `(v, w)` map (plan once: owns the phase buffer).
+/// Phase-singularity detection on the `(v, w)` map (plan once, detect many times).
 ///
 /// The phase of a node is `theta = atan2(w - w*, v - v*)` around the reference point
 /// `(v*, w*)`, by default `(0.5, 0.5)`. The reference must lie inside the loop an action
@@ -184,12 +189,13 @@ pub struct Tip {
 /// The charge of a plaquette `(i, j)-(i+1, j)-(i+1, j+1)-(i, j+1)` is the sum of the
 /// wrapped phase differences (in `(-pi, pi]`) along its edges, counter-clockwise, over
 /// `2 pi`; plaquettes across the periodic seams are included. On a torus the charges sum
-/// to zero, so spiral tips come in pairs.
+/// to zero, so spiral tips come in pairs. A plaquette whose four corners all have
+/// `v > v*` (or all `v < v*`, or likewise for `w`) has its phases in an open half-plane
+/// and so charge 0: the phases are computed only at the others.
 #[derive(Clone, Debug)]
 pub struct PhaseSingularities {
     grid: Grid,
     reference: [f64; 2],
-    phase: Vec<f64>,
     tips: Vec<Tip>,
 }
 
@@ -207,9 +213,18 @@ impl PhaseSingularities {
         Ok(Self {
             grid,
             reference,
-            phase: grid.zeros(),
             tips: Vec::new(),
         })
+    }
+
+    /// The grid of the maps.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The reference point `[v*, w*]`.
+    pub fn reference(&self) -> [f64; 2] {
+        self.reference
     }
 
     /// The tips of the map `(v, w)`, in the order of their plaquettes (row-major).
@@ -223,9 +238,6 @@ impl PhaseSingularities {
         crate::grid::check_finite("potential map v", v)?;
         crate::grid::check_finite("recovery map w", w)?;
         let [vr, wr] = self.reference;
-        for ((p, &v), &w) in self.phase.iter_mut().zip(v).zip(w) {
-            *p = (w - wr).atan2(v - vr);
-        }
         self.tips.clear();
         let g = self.grid;
         for j in 0..g.ny() {
@@ -233,14 +245,22 @@ impl PhaseSingularities {
             for i in 0..g.nx() {
                 let ip = g.neighbours_x(i).1;
                 let corners = [g.idx(i, j), g.idx(ip, j), g.idx(ip, jp), g.idx(i, jp)];
+                let dv = corners.map(|k| v[k] - vr);
+                let dw = corners.map(|k| w[k] - wr);
+                if one_sided(dv) || one_sided(dw) {
+                    continue;
+                }
+                let phase: [f64; 4] = std::array::from_fn(|k| dw[k].atan2(dv[k]));
                 let winding: f64 = (0..4)
-                    .map(|k| wrap_angle(self.phase[corners[(k + 1) % 4]] - self.phase[corners[k]]))
+                    .map(|k| wrap_angle(phase[(k + 1) % 4] - phase[k]))
                     .sum();
                 let charge = (winding / std::f64::consts::TAU).round() as i32;
                 if charge != 0 {
                     let [x, y] = g.coords(i, j);
+                    let [s, t] = singular_point(dv, dw).unwrap_or([0.5, 0.5]);
                     self.tips.push(Tip {
                         position: [x + 0.5 * g.h(), y + 0.5 * g.h()],
+                        core: g.wrap_point([x + s * g.h(), y + t * g.h()]),
                         charge,
                         plaquette: (i, j),
                     });
@@ -249,6 +269,69 @@ impl PhaseSingularities {
         }
         Ok(&self.tips)
     }
+}
+
+/// Whether the four values are all `> 0` or all `< 0`.
+#[inline]
+fn one_sided(d: [f64; 4]) -> bool {
+    d.iter().all(|&x| x > 0.0) || d.iter().all(|&x| x < 0.0)
+}
+
+/// The point `[s, t]` of the unit square where the bilinear interpolants of `f` and `g`
+/// both vanish, their corner values given counter-clockwise from `(0, 0)`:
+/// `f(s, t) = a0 + a1 s + a2 t + a3 s t` (and `g` with `b`). Eliminating `s` leaves
+/// `(b0 + b2 t)(a1 + a3 t) - (b1 + b3 t)(a0 + a2 t) = 0`, a quadratic in `t`; of its
+/// roots in `[0, 1]` (with `s` in `[0, 1]` too) the one nearest the centre. `None` if
+/// there is none.
+pub fn singular_point(f: [f64; 4], g: [f64; 4]) -> Option<[f64; 2]> {
+    // corners counter-clockwise: (0,0), (1,0), (1,1), (0,1)
+    let coefficients = |c: [f64; 4]| [c[0], c[1] - c[0], c[3] - c[0], c[2] - c[1] - c[3] + c[0]];
+    let [a0, a1, a2, a3] = coefficients(f);
+    let [b0, b1, b2, b3] = coefficients(g);
+    let q2 = b2 * a3 - b3 * a2;
+    let q1 = b0 * a3 + b2 * a1 - b1 * a2 - b3 * a0;
+    let q0 = b0 * a1 - b1 * a0;
+    let solve_s = |t: f64| {
+        // s from whichever of f, g has the larger coefficient of s
+        let (df, dg) = (a1 + a3 * t, b1 + b3 * t);
+        if df.abs() >= dg.abs() {
+            -(a0 + a2 * t) / df
+        } else {
+            -(b0 + b2 * t) / dg
+        }
+    };
+    const SLACK: f64 = 1e-9;
+    let inside = |x: f64| (-SLACK..=1.0 + SLACK).contains(&x);
+    quadratic_roots(q2, q1, q0)
+        .into_iter()
+        .flatten()
+        .filter(|&t| inside(t))
+        .map(|t| [solve_s(t), t])
+        .filter(|&[s, _]| s.is_finite() && inside(s))
+        .map(|[s, t]| [s.clamp(0.0, 1.0), t.clamp(0.0, 1.0)])
+        .min_by(|p, q| {
+            let d = |p: &[f64; 2]| (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
+            d(p).total_cmp(&d(q))
+        })
+}
+
+/// The real roots of `q2 t^2 + q1 t + q0` (the linear root when `q2` is negligible),
+/// by the cancellation-free formula.
+fn quadratic_roots(q2: f64, q1: f64, q0: f64) -> [Option<f64>; 2] {
+    let scale = q2.abs().max(q1.abs()).max(q0.abs());
+    if scale == 0.0 {
+        return [None, None];
+    }
+    if q2.abs() <= 1e-12 * scale {
+        return [(q1 != 0.0).then(|| -q0 / q1), None];
+    }
+    let disc = q1 * q1 - 4.0 * q2 * q0;
+    if disc < 0.0 {
+        return [None, None];
+    }
+    let r = -0.5 * (q1 + q1.signum() * disc.sqrt());
+    let first = r / q2;
+    [Some(first), (r != 0.0).then(|| q0 / r)]
 }
 
 /// `a` wrapped to `(-pi, pi]`.

@@ -1,0 +1,15 @@
+//! What spiral-wave researchers measure on a run, sample by sample, on a rigid or a
+//! moving tissue.
+//!
+//! | module | measurement |
+//! |---|---|
+//! | [`tips`] | spiral tips tracked over time: trajectories, births, deaths, collisions, rotation period, meander, drift |
+//!
+//! Each measurement is a plain struct fed with fields sample by sample (usable in any
+//! stepper loop), with `save`/`restore` into a [`crate::io::Checkpoint`] so that a
+//! resumed run measures bit for bit what an uninterrupted one does; the study layer
+//! runs them as observers of every case ([`crate::study`]).
+
+pub mod tips;
+
+pub use tips::{TipEvent, TipEventKind, TipRow, TipStatistics, TipTracker};
