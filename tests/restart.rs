@@ -276,6 +276,11 @@ fn assert_same_outputs(a: &Path, b: &Path) {
         "cmax.png",
         "v_peak_1.png",
         "fields_end.vts",
+        "tips.csv",
+        "tip_events.csv",
+        "tips.png",
+        "ecg.csv",
+        "ecg.png",
     ] {
         assert!(a.contains_key(name), "{name} missing");
     }

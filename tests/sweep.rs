@@ -228,7 +228,7 @@ fn the_reference_sweep_writes_its_files() {
     let lines: Vec<&str> = r.csv.lines().collect();
     assert_eq!(
         lines[0],
-        "beta,gs,classification,trend,mean_period,cycles,period_std,vanish_time,max_abs_j_minus_1"
+        "beta,gs,classification,trend,mean_period,cycles,period_std,vanish_time,max_abs_j_minus_1,tips_final,tip_lifetime_min"
     );
     let keys: Vec<String> = lines[1..]
         .iter()
@@ -269,8 +269,15 @@ fn the_reference_sweep_writes_its_files() {
             .iter()
             .find(|l| l.starts_with(&format!("{beta},0,")))
             .unwrap();
-        row.rsplit(',').next().unwrap().parse::<f64>().unwrap()
+        let column = lines[0].split(',').position(|c| c == "max_abs_j_minus_1");
+        row.split(',').nth(column.unwrap()).unwrap().parse::<f64>().unwrap()
     };
+    // the tips columns: a stable pair at the end of every run of this small map
+    let tips_final = lines[0].split(',').position(|c| c == "tips_final").unwrap();
+    for row in &lines[1..] {
+        let tips: usize = row.split(',').nth(tips_final).unwrap().parse().unwrap();
+        assert!(tips % 2 == 0, "tips come in pairs on the torus: {row}");
+    }
     assert!(0.0 < j_of(0.1) && j_of(0.1) < j_of(0.2) && j_of(0.2) < j_of(0.3));
     // a rerun reuses everything and computes nothing
     let report = run(&r.dir, &r.init, options(2, 2, None), &|_| {});

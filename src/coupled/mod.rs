@@ -193,6 +193,11 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
         self.tissue.model()
     }
 
+    /// The conduction in the deformed tissue (its conductivity and fibres).
+    pub fn conduction(&self) -> &DeformedConduction {
+        &self.conduction
+    }
+
     /// The deformation at the electrical nodes used by the current interval.
     pub fn deformation(&self) -> &Deformation {
         &self.deformation

@@ -67,6 +67,8 @@ pub struct HeatMapStyle {
     /// Target length in pixels of the longer side of the plotting area; each cell gets
     /// `max(1, round(size / max(nx, ny)))` pixels per side.
     pub size: u32,
+    /// Line segments drawn over the map, each in its colour (e.g. tip trajectories).
+    pub overlay: Vec<(Segment, Rgb)>,
 }
 
 impl Default for HeatMapStyle {
@@ -79,6 +81,7 @@ impl Default for HeatMapStyle {
             range: ColorRange::Auto,
             contours: Contours::None,
             size: 600,
+            overlay: Vec::new(),
         }
     }
 }
@@ -141,6 +144,14 @@ pub fn heat_map(
                 lattice,
                 segments,
                 &tick_label(*level, range.1 - range.0),
+            )?;
+        }
+        for (segment, color) in &style.overlay {
+            let color = RGBColor(color[0], color[1], color[2]);
+            draw_segments(
+                &mut chart,
+                std::slice::from_ref(segment),
+                color.stroke_width(2),
             )?;
         }
         draw_frame(&mut chart, lattice)?;

@@ -25,7 +25,8 @@ pub mod vtk;
 
 pub use atomic::write_atomic;
 pub use checkpoint::{Checkpoint, Metadata};
-pub use colormap::{ColorRange, Colormap};
+pub use colormap::{ColorRange, Colormap, Rgb};
+pub use contour::Segment;
 pub use figure::Labels;
 pub use heatmap::{
     category_map, heat_map, stability_categories, Category, CategoryMapStyle, Contours,

@@ -19,12 +19,25 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use crate::conduction::{Conductivity, FibreField};
 use crate::constitutive::Mat2;
 use crate::error::{ensure_finite, Error, Result};
 use crate::grid::Grid;
 use crate::io::Checkpoint;
 use crate::transfer::Deformation;
+
+/// Which configuration of the tissue a run's ECG sees (`[output] ecg_configuration`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EcgConfiguration {
+    /// The deformed tissue: it moves under the electrodes.
+    #[default]
+    Deformed,
+    /// The reference configuration, as if the tissue were rigid.
+    Reference,
+}
 
 /// Where the tissue is when the ECG is taken.
 #[derive(Clone, Copy, Debug)]
@@ -98,6 +111,8 @@ impl PseudoEcg {
     }
 
     /// `phi` at every electrode for the potential `v` with the tissue at `placement`.
+    /// Rows are summed in parallel and their sums added in row order, so the result
+    /// does not depend on the thread count.
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] for fields that do not fit the grid.
@@ -121,20 +136,43 @@ impl PseudoEcg {
                 displacement.len(),
             )])?;
         }
-        let (g, area) = (self.grid, self.grid.cell_area());
-        let mut phi = vec![0.0; self.electrodes.len()];
-        for j in 0..g.ny() {
-            for i in 0..g.nx() {
-                let k = g.idx(i, j);
-                let (x, flux) = self.node(k, g.coords(i, j), placement);
-                for (p, e) in phi.iter_mut().zip(&self.electrodes) {
-                    let d = [x[0] - e[0], x[1] - e[1], -e[2]];
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    *p += area * (flux[0] * d[0] + flux[1] * d[1]) / (r2 * r2.sqrt());
-                }
-            }
+        let (g, ne) = (self.grid, self.electrodes.len());
+        let rows: Vec<Vec<f64>> = (0..g.ny())
+            .into_par_iter()
+            .map(|j| self.row_sums(j, placement))
+            .collect();
+        let mut phi = vec![0.0; ne];
+        for row in rows {
+            phi.iter_mut().zip(row).for_each(|(p, r)| *p += r);
         }
         Ok(phi)
+    }
+
+    /// The sums over row `j` of `h^2 J (D F^-T Grad V) · (x - e) / r^3`, per electrode.
+    fn row_sums(&self, j: usize, placement: Placement<'_>) -> Vec<f64> {
+        let (g, nx) = (self.grid, self.grid.nx());
+        let mut x = vec![0.0; nx];
+        let mut y = vec![0.0; nx];
+        let mut fx = vec![0.0; nx];
+        let mut fy = vec![0.0; nx];
+        for i in 0..nx {
+            let k = g.idx(i, j);
+            let (at, flux) = self.node(k, g.coords(i, j), placement);
+            (x[i], y[i], fx[i], fy[i]) = (at[0], at[1], flux[0], flux[1]);
+        }
+        self.electrodes
+            .iter()
+            .map(|e| {
+                let z2 = e[2] * e[2];
+                let mut sum = 0.0;
+                for i in 0..nx {
+                    let (dx, dy) = (x[i] - e[0], y[i] - e[1]);
+                    let r2 = dx * dx + dy * dy + z2;
+                    sum += (fx[i] * dx + fy[i] * dy) / (r2 * r2.sqrt());
+                }
+                sum * g.cell_area()
+            })
+            .collect()
     }
 
     /// The position `x` of node `k` (reference position `at`) and `J D F^-T Grad V` there.

@@ -14,8 +14,9 @@
 //! **Phase of a tip.** The phase `atan2(w - w*, v - v*)` of the bilinear interpolants at
 //! one grid spacing from the tip along `+X`, unwrapped from sample to sample. As a
 //! spiral turns once, the phase near its tip advances by `2 pi` whatever the tip's
-//! motion (the winding number is one), so the **rotation period** is
-//! `2 pi (t_last - t_first) / |phase_last - phase_first|` (at least one whole turn).
+//! motion (the winding number is one), so the **rotation period** is `2 pi / |omega|`,
+//! `omega` the least-squares slope of the phase against time (once the tip has turned
+//! at least once).
 //!
 //! **Meander.** The trajectory, unwrapped across the periodic seams, is fitted by a
 //! circle (Kåsa's algebraic least squares: `x^2 + y^2 + D x + E y + F = 0`); the
@@ -490,11 +491,13 @@ fn statistics(grid: &Grid, rows: &[&TipRow], alive: bool) -> TipStatistics {
         at = [at[0] + dx, at[1] + dy];
         path.push(at);
     }
-    let turns = (last.phase - first.phase).abs();
-    let period = (turns >= std::f64::consts::TAU)
-        .then(|| std::f64::consts::TAU * (last.t - first.t) / turns);
-    let circle = fit_circle(&path);
     let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    let phases: Vec<f64> = rows.iter().map(|r| r.phase).collect();
+    let turned = (last.phase - first.phase).abs() >= std::f64::consts::TAU;
+    let period = slope(&times, &phases)
+        .filter(|_| turned)
+        .map(|rate| std::f64::consts::TAU / rate.abs());
+    let circle = fit_circle(&path);
     TipStatistics {
         id: first.id,
         charge: first.charge,
@@ -536,23 +539,24 @@ pub fn fit_circle(points: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
 
 /// Least-squares slope of the positions against the times.
 fn drift(times: &[f64], path: &[[f64; 2]]) -> Option<[f64; 2]> {
-    if times.len() < 2 {
-        return None;
-    }
+    let column = |c: usize| path.iter().map(|p| p[c]).collect::<Vec<_>>();
+    Some([slope(times, &column(0))?, slope(times, &column(1))?])
+}
+
+/// Least-squares slope of `values` against `times` (`None`: fewer than 2 distinct
+/// times).
+fn slope(times: &[f64], values: &[f64]) -> Option<f64> {
     let n = times.len() as f64;
     let tm = times.iter().sum::<f64>() / n;
     let var: f64 = times.iter().map(|t| (t - tm).powi(2)).sum();
-    if var <= 0.0 {
+    if times.len() < 2 || var <= 0.0 {
         return None;
     }
-    let slope = |c: usize| {
-        let pm = path.iter().map(|p| p[c]).sum::<f64>() / n;
-        times
-            .iter()
-            .zip(path)
-            .map(|(t, p)| (t - tm) * (p[c] - pm))
-            .sum::<f64>()
-            / var
-    };
-    Some([slope(0), slope(1)])
+    let vm = values.iter().sum::<f64>() / n;
+    let cov: f64 = times
+        .iter()
+        .zip(values)
+        .map(|(t, v)| (t - tm) * (v - vm))
+        .sum();
+    Some(cov / var)
 }

@@ -25,6 +25,7 @@ use crate::kinematics::ActivationLaw;
 use crate::real::Real;
 use crate::transfer::Deformation;
 
+use super::measurements::{Measurements, TipsSummary};
 use super::models::IonicChoice;
 use super::outputs::{self, create_dir, write_json, write_probes};
 use super::{Config, Output, RunRecorder};
@@ -149,6 +150,9 @@ pub struct RunSummary {
     /// Version of cardiomech that wrote the summary.
     #[serde(default)]
     pub version: String,
+    /// The spiral tips (absent when `[output] tips = false`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tips: Option<TipsSummary>,
 }
 
 /// How [`run_case_with`] treats a checkpoint left in its output directory by an
@@ -274,6 +278,7 @@ pub struct Case<M, E, A, T: Real = f64> {
     stepper: CoupledStepper<M, E, A, T>,
     state: CoupledState,
     recorder: RunRecorder,
+    measurements: Measurements,
     /// Intervals of the whole run.
     intervals: u64,
     /// Time spent before a resume.
@@ -324,11 +329,20 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             intervals,
             peak_frames,
         )?;
+        let mut measurements = Measurements::new(
+            &settings.output,
+            stepper.grid(),
+            stepper.mechanics_grid(),
+            stepper.ionic().recovery_state(),
+            stepper.conduction(),
+        )?;
+        measurements.start(&state.tissue)?;
         Ok(Self {
             settings,
             stepper,
             state,
             recorder,
+            measurements,
             intervals,
             earlier: Timings::default(),
             init_fingerprint,
@@ -387,6 +401,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             }
             self.stepper.resume(&state)?;
             self.earlier = self.recorder.restore(&chk, path, &state)?;
+            self.measurements.restore(&chk, path)?;
             Ok(state)
         });
         self.state = decoded.map_err(|e| e.to_string())?;
@@ -422,6 +437,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
         let mut checkpoints = CheckpointObserver {
             meta: self.metadata(),
             recorder: &mut self.recorder,
+            measurements: &mut self.measurements,
             path: checkpoint,
             every: self.settings.output.checkpoint_every,
             earlier: self.earlier,
@@ -438,7 +454,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
         let stopped_early = self
             .stepper
             .run(&mut self.state, self.intervals, &mut all)?;
-        let recorder = self.recorder;
+        let (recorder, measurements) = (self.recorder, self.measurements);
         let mut timings = self.earlier;
         timings += *self.stepper.timings();
         let summary = RunSummary {
@@ -456,6 +472,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             cpu: Cpu::host().model_name.clone(),
             t_end: self.settings.t_end,
             version: env!("CARGO_PKG_VERSION").into(),
+            tips: measurements.tips_summary(),
         };
         Ok(Simulation {
             grid: *self.stepper.grid(),
@@ -463,6 +480,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             deformation: self.stepper.deformation().clone(),
             state: self.state,
             recorder,
+            measurements,
             summary,
             settings: self.settings,
             start: self.start,
@@ -479,6 +497,7 @@ pub struct Simulation {
     pub(super) deformation: Deformation,
     pub(super) state: CoupledState,
     pub(super) recorder: RunRecorder,
+    measurements: Measurements,
     pub(super) summary: RunSummary,
     settings: CaseSettings,
     /// When the case was built (for the summary's wall time).
@@ -504,6 +523,11 @@ impl Simulation {
     /// The final state.
     pub fn state(&self) -> &CoupledState {
         &self.state
+    }
+
+    /// The tips and the pseudo-ECG.
+    pub fn measurements(&self) -> &Measurements {
+        &self.measurements
     }
 
     /// The settings the case ran with.
@@ -547,8 +571,19 @@ impl Simulation {
         outputs::write_pictures(self, out)
     }
 
+    /// Writes the files of the tips and the ECG into `out` (see
+    /// [`Measurements::write`]; nothing for a measurement turned off).
+    ///
+    /// # Errors
+    /// Drawing or I/O errors.
+    pub fn write_measurements(&self, out: &Path) -> Result<()> {
+        self.measurements
+            .write(out, &self.grid, self.state.tissue.v())
+    }
+
     /// Everything `cardiomech run` writes into `out`: [`Simulation::write_cmax`],
-    /// [`Simulation::write_probes`], [`Simulation::write_pictures`], then
+    /// [`Simulation::write_probes`], [`Simulation::write_pictures`],
+    /// [`Simulation::write_measurements`], then
     /// `summary.json` with `seconds` set to the wall time since the case was built,
     /// writing included.
     ///
@@ -558,6 +593,7 @@ impl Simulation {
         self.write_cmax(out)?;
         self.write_probes(out)?;
         self.write_pictures(out)?;
+        self.write_measurements(out)?;
         self.summary.seconds = self.start.elapsed().as_secs_f64();
         write_json(&out.join("summary.json"), &self.summary)
     }
@@ -576,10 +612,11 @@ impl Observer for ProgressObserver<'_> {
     }
 }
 
-/// Feeds the recorder, then every `every` intervals writes the state and what the
-/// recorder holds to `path`.
+/// Feeds the recorder and the measurements, then every `every` intervals writes the
+/// state and what they hold to `path`.
 struct CheckpointObserver<'a> {
     recorder: &'a mut RunRecorder,
+    measurements: &'a mut Measurements,
     path: Option<&'a Path>,
     every: u64,
     meta: Metadata,
@@ -590,6 +627,7 @@ struct CheckpointObserver<'a> {
 impl Observer for CheckpointObserver<'_> {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         self.recorder.observe(sample)?;
+        self.measurements.observe(sample)?;
         let state = sample.state;
         let Some(path) = self.path else {
             return Ok(());
@@ -599,9 +637,10 @@ impl Observer for CheckpointObserver<'_> {
         }
         let mut timings = self.earlier;
         timings += *sample.timings;
-        self.recorder
-            .save(state.to_checkpoint(self.meta.clone()), &timings)
-            .write(path)
+        let chk = self
+            .recorder
+            .save(state.to_checkpoint(self.meta.clone()), &timings);
+        self.measurements.save(chk).write(path)
     }
 
     fn wants_stop(&self) -> bool {

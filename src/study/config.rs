@@ -8,9 +8,11 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::AnalysisConfig;
 use crate::conduction::Conductivity;
 use crate::coupled::StretchActivatedCurrent;
+use crate::electrics::observables::PhaseSingularities;
 use crate::electrics::protocol::Prerun;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
+use crate::measure::ecg::EcgConfiguration;
 use crate::mechanics::MechanicsConfig;
 use crate::real::Precision;
 
@@ -92,6 +94,23 @@ pub struct Output {
     pub amplify: f64,
     /// Write a restart checkpoint every this many mechanics intervals (0: never).
     pub checkpoint_every: u64,
+    /// Track the spiral tips at every mechanics interval (`tips.csv`,
+    /// `tip_events.csv`, `tips.png`, `summary.json` `tips`; [`crate::measure::tips`]).
+    pub tips: bool,
+    /// Largest distance (length units) a tip may move between two samples and keep its
+    /// id; also the largest separation of two tips that annihilate.
+    pub tip_link_radius: f64,
+    /// The phase reference point `[v*, w*]` of the tips: inside the loop an action
+    /// potential draws in the (potential, recovery state) plane.
+    pub tip_reference: [f64; 2],
+    /// Pseudo-ECG electrodes `[x, y, z]`, `z > 0` the height above the sheet (`ecg.csv`,
+    /// `ecg.png`; [`crate::measure::ecg`]); empty: no ECG.
+    pub electrodes: Vec<[f64; 3]>,
+    /// Take the ECG every this many mechanics intervals.
+    pub ecg_every: u64,
+    /// Whether the ECG sees the tissue `"deformed"` (it moves under the electrodes) or in
+    /// its `"reference"` configuration.
+    pub ecg_configuration: EcgConfiguration,
 }
 
 impl Output {
@@ -113,6 +132,33 @@ impl Output {
                 }
             }
         }
+        crate::error::ensure_positive("[output] tip_link_radius", self.tip_link_radius)?;
+        for (k, &c) in self.tip_reference.iter().enumerate() {
+            if !c.is_finite() {
+                return Err(Error::InvalidParameter {
+                    name: "[output] tip_reference",
+                    value: c,
+                    reason: ["v* must be finite", "w* must be finite"][k],
+                });
+            }
+        }
+        for e in &self.electrodes {
+            if !(e.iter().all(|c| c.is_finite()) && e[2] > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: "[output] electrodes",
+                    value: e[2],
+                    reason: "an electrode [x, y, z] must be finite with its height z above the sheet > 0",
+                });
+            }
+        }
+        if self.ecg_every == 0 {
+            return Err(Error::InvalidParameter {
+                name: "[output] ecg_every",
+                value: 0.0,
+                reason:
+                    "must be >= 1 mechanics interval (an empty electrodes list turns the ECG off)",
+            });
+        }
         Ok(())
     }
 }
@@ -123,6 +169,12 @@ impl Default for Output {
             probes: vec![[0.0, 0.0], [50.0, 50.0]],
             amplify: 5.0,
             checkpoint_every: 100,
+            tips: true,
+            tip_link_radius: 5.0,
+            tip_reference: PhaseSingularities::DEFAULT_REFERENCE,
+            electrodes: vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]],
+            ecg_every: 1,
+            ecg_configuration: EcgConfiguration::Deformed,
         }
     }
 }
@@ -316,7 +368,7 @@ pub const TABLE_COMMENTS: &[(&str, &str)] = &[
     ("mechanics", "The quasi-static mechanics: node spacing (in electrical nodes) and the Newton solver."),
     ("material", "The strain energy: kind = \"neo-hookean-penalty\" (paper) or \"holzapfel-ogden\", each with a quadratic volumetric penalty."),
     ("analysis", "The correlation analysis of Cmax(t) and its classification thresholds."),
-    ("output", "Probes, the deformed-grid picture's amplification, the checkpoint interval."),
+    ("output", "Probes, the deformed-grid picture's amplification, the checkpoint interval, the tip tracking and the pseudo-ECG (electrodes = [] turns it off)."),
 ];
 
 /// Writes `comment` as `# ` lines of at most 88 characters.

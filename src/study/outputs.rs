@@ -15,6 +15,7 @@ use crate::io::{self, Checkpoint, HeatMapStyle, Lattice, Metadata};
 use crate::ionic::IonicModel;
 use crate::real::Real;
 
+use super::measurements::FineDisplacement;
 use super::Simulation;
 
 /// Writes a coupled or electrical state as a checkpoint (arrays `v`, `states` and, for
@@ -109,12 +110,8 @@ pub(super) fn write_pictures(simulation: &Simulation, out: &Path) -> Result<()> 
     )?;
     let deformation = &simulation.deformation;
     let mut u_fine = vec![0.0; 2 * grid.len()];
-    fine_displacement(
-        grid,
-        &simulation.mechanics_grid,
-        &state.displacement,
-        &mut u_fine,
-    )?;
+    FineDisplacement::new(grid, &simulation.mechanics_grid)?
+        .prolong(&state.displacement, &mut u_fine)?;
     io::VtkFrame::new(grid)
         .displaced(&u_fine)
         .at_time(tissue.t())
@@ -154,26 +151,6 @@ pub fn plot_cmax(
             ..Default::default()
         },
     )
-}
-
-/// Prolongs the interleaved coarse displacement to the electrical grid (interleaved).
-fn fine_displacement(
-    grid: &Grid,
-    mechanics_grid: &Grid,
-    coarse: &[f64],
-    fine: &mut [f64],
-) -> Result<()> {
-    let mut transfer =
-        crate::transfer::Transfer::with_defaults(*grid, grid.nx() / mechanics_grid.nx())?;
-    let mut component_fine = grid.zeros();
-    for c in 0..2 {
-        let component: Vec<f64> = coarse.iter().skip(c).step_by(2).copied().collect();
-        transfer.prolong(&component, &mut component_fine)?;
-        for (dst, &src) in fine.iter_mut().skip(c).step_by(2).zip(&component_fine) {
-            *dst = src;
-        }
-    }
-    Ok(())
 }
 
 pub(super) fn pick_three(peaks: &[f64]) -> Vec<f64> {

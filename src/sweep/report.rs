@@ -9,9 +9,9 @@ use crate::error::Result;
 use crate::io::{self, stability_categories, CategoryMapStyle, Contours, HeatMapStyle, Labels};
 use crate::study::RunSummary;
 
-/// Header of `sweep.csv`.
-pub const CSV_HEADER: &str =
-    "beta,gs,classification,trend,mean_period,cycles,period_std,vanish_time,max_abs_j_minus_1";
+/// Header of `sweep.csv`: the indicators, then the tips at the end of the run and the
+/// shortest lifetime among them (empty when tips were not tracked, or none survive).
+pub const CSV_HEADER: &str = "beta,gs,classification,trend,mean_period,cycles,period_std,vanish_time,max_abs_j_minus_1,tips_final,tip_lifetime_min";
 
 /// Name of the classification map.
 pub const CLASSIFICATION_PNG: &str = "classification.png";
@@ -69,8 +69,9 @@ pub fn csv(results: &Results) -> String {
     let mut out = format!("{CSV_HEADER}\n");
     for (point, s) in results {
         let ind = &s.analysis.indicators;
+        let tips = s.tips.as_ref();
         out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
             point.beta,
             point.gs,
             ind.classification.label(),
@@ -79,7 +80,9 @@ pub fn csv(results: &Results) -> String {
             ind.cycles,
             field(ind.period_std),
             field(ind.vanish_time),
-            s.max_abs_j_minus_1
+            s.max_abs_j_minus_1,
+            field(tips.map(|t| t.final_count as f64)),
+            field(tips.and_then(|t| t.lifetime_min)),
         ));
     }
     out

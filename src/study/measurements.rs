@@ -1,0 +1,356 @@
+//! The measurements of every case besides `Cmax` ([`crate::measure`]): the spiral tips
+//! and the pseudo-ECG, as an observer that checkpoints what it holds, with their files
+//! and their part of `summary.json`.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::conduction::DeformedConduction;
+use crate::coupled::{Observer, Sample};
+use crate::electrics::observables::PhaseSingularities;
+use crate::electrics::tissue::TissueState;
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::io::{self, Checkpoint, HeatMapStyle, Lattice};
+use crate::measure::ecg::EcgConfiguration;
+use crate::measure::{Placement, PseudoEcg, TipEventKind, TipStatistics, TipTracker};
+use crate::transfer::Transfer;
+
+use super::Output;
+
+/// The tips and ECG of a case, as `[output]` asks: each `None` when turned off (then it
+/// costs nothing).
+pub struct Measurements {
+    tips: Option<Tips>,
+    ecg: Option<Ecg>,
+}
+
+/// The tip tracker and the ionic state it pairs with `v`.
+struct Tips {
+    tracker: TipTracker,
+    recovery: usize,
+}
+
+/// The pseudo-ECG, its cadence and configuration, and the prolongation of the
+/// displacement to the electrical nodes.
+struct Ecg {
+    ecg: PseudoEcg,
+    every: u64,
+    configuration: EcgConfiguration,
+    fine: FineDisplacement,
+    u_fine: Vec<f64>,
+}
+
+/// What `summary.json` says of the tips (`tips`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TipsSummary {
+    /// Tips at the last sample.
+    pub final_count: usize,
+    /// Most tips at one sample.
+    pub max_count: usize,
+    /// The shortest lifetime among the tips alive at the last sample (`None`: none
+    /// alive); a run whose tips all live from start to end has `t_end` here.
+    pub lifetime_min: Option<f64>,
+    /// Tips born (the tips of the first sample included).
+    pub births: usize,
+    /// Tips that died alone.
+    pub deaths: usize,
+    /// Annihilations of two tips of opposite charges.
+    pub collisions: usize,
+    /// Per tip: lifetime, rotation period, meander radius, drift velocity.
+    pub tracks: Vec<TipStatistics>,
+}
+
+impl Measurements {
+    /// The measurements `output` asks for on the electrical `grid` with the mechanics
+    /// on `mechanics_grid`: tips of `v` and the ionic state `recovery`, the ECG with the
+    /// conductivity and fibres of `conduction`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for invalid `[output]` keys; tips asked for a model
+    /// without a recovery state.
+    pub fn new(
+        output: &Output,
+        grid: &Grid,
+        mechanics_grid: &Grid,
+        recovery: Option<usize>,
+        conduction: &DeformedConduction,
+    ) -> Result<Self> {
+        let tips = if output.tips {
+            let recovery = recovery.ok_or_else(|| {
+                Error::Config(
+                    "[output] tips = true needs an ionic model with a recovery state (set tips = false)"
+                        .into(),
+                )
+            })?;
+            let detector = PhaseSingularities::try_new(*grid, output.tip_reference)?;
+            Some(Tips {
+                tracker: TipTracker::try_new(detector, output.tip_link_radius)?,
+                recovery,
+            })
+        } else {
+            None
+        };
+        let ecg = if output.electrodes.is_empty() {
+            None
+        } else {
+            Some(Ecg {
+                ecg: PseudoEcg::try_new(
+                    *grid,
+                    output.electrodes.clone(),
+                    *conduction.conductivity(),
+                    conduction.fibres().clone(),
+                )?,
+                every: output.ecg_every,
+                configuration: output.ecg_configuration,
+                fine: FineDisplacement::new(grid, mechanics_grid)?,
+                u_fine: vec![0.0; 2 * grid.len()],
+            })
+        };
+        Ok(Self { tips, ecg })
+    }
+
+    /// Measures the initial condition (at rest mechanically: the reference
+    /// configuration), as the first sample.
+    ///
+    /// # Errors
+    /// As the measurements' `track` and `record`.
+    pub fn start(&mut self, tissue: &TissueState) -> Result<()> {
+        if let Some(tips) = &mut self.tips {
+            let w = tissue.state_field(tips.recovery);
+            tips.tracker.track(tissue.t(), tissue.v(), &w, None)?;
+        }
+        if let Some(e) = &mut self.ecg {
+            e.ecg.record(tissue.t(), tissue.v(), Placement::Reference)?;
+        }
+        Ok(())
+    }
+
+    /// The tip tracker, if tips are tracked.
+    pub fn tips(&self) -> Option<&TipTracker> {
+        self.tips.as_ref().map(|t| &t.tracker)
+    }
+
+    /// The pseudo-ECG, if taken.
+    pub fn ecg(&self) -> Option<&PseudoEcg> {
+        self.ecg.as_ref().map(|e| &e.ecg)
+    }
+
+    /// What `summary.json` says of the tips (`None`: not tracked).
+    pub fn tips_summary(&self) -> Option<TipsSummary> {
+        let tracker = self.tips()?;
+        let tracks = tracker.statistics();
+        let count = |kind| tracker.events().iter().filter(|e| e.kind == kind).count();
+        Some(TipsSummary {
+            final_count: tracker.counts().last().map_or(0, |c| c[1] as usize),
+            max_count: tracker
+                .counts()
+                .iter()
+                .map(|c| c[1] as usize)
+                .max()
+                .unwrap_or(0),
+            lifetime_min: tracks
+                .iter()
+                .filter(|s| s.alive)
+                .map(|s| s.lifetime)
+                .min_by(f64::total_cmp),
+            births: count(TipEventKind::Birth),
+            deaths: count(TipEventKind::Death),
+            collisions: count(TipEventKind::Collision),
+            tracks,
+        })
+    }
+
+    /// Adds the measurements' state to `chk`.
+    pub fn save(&self, chk: Checkpoint) -> Checkpoint {
+        let chk = match &self.tips {
+            Some(t) => t.tracker.save(chk),
+            None => chk,
+        };
+        match &self.ecg {
+            Some(e) => e.ecg.save(chk),
+            None => chk,
+        }
+    }
+
+    /// Restores what [`Measurements::save`] stored in `chk` (read from `path`).
+    ///
+    /// # Errors
+    /// [`Error::Format`] for missing or damaged arrays.
+    pub fn restore(&mut self, chk: &Checkpoint, path: &Path) -> Result<()> {
+        if let Some(t) = &mut self.tips {
+            t.tracker.restore(chk, path)?;
+        }
+        if let Some(e) = &mut self.ecg {
+            e.ecg.restore(chk, path)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the files of the measurements into `out`: `tips.csv`, `tip_events.csv`
+    /// and `tips.png` (the trajectories over the final `v`), `ecg.csv` and `ecg.png`.
+    ///
+    /// # Errors
+    /// I/O and drawing errors.
+    pub fn write(&self, out: &Path, grid: &Grid, v_end: &[f64]) -> Result<()> {
+        if let Some(tracker) = self.tips() {
+            write_tips(out, grid, tracker, v_end)?;
+        }
+        if let Some(ecg) = self.ecg() {
+            write_ecg(out, ecg)?;
+        }
+        Ok(())
+    }
+}
+
+impl Observer for Measurements {
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
+        let tissue = &sample.state.tissue;
+        if let Some(tips) = &mut self.tips {
+            let w = tissue.state_field(tips.recovery);
+            let (coarse, u) = (sample.mechanics_grid, &sample.state.displacement);
+            let deform = |p: [f64; 2]| {
+                let at = |c: usize| coarse.bilinear(p, |k| u[2 * k + c]);
+                [p[0] + at(0), p[1] + at(1)]
+            };
+            tips.tracker
+                .track(tissue.t(), tissue.v(), &w, Some(&deform))?;
+        }
+        if let Some(e) = &mut self.ecg {
+            if sample.state.intervals.is_multiple_of(e.every) {
+                let placement = match e.configuration {
+                    EcgConfiguration::Reference => Placement::Reference,
+                    EcgConfiguration::Deformed => {
+                        e.fine.prolong(&sample.state.displacement, &mut e.u_fine)?;
+                        Placement::Deformed {
+                            deformation: sample.deformation,
+                            displacement: &e.u_fine,
+                        }
+                    }
+                };
+                e.ecg.record(tissue.t(), tissue.v(), placement)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Prolongs an interleaved displacement from the mechanics grid to the electrical one
+/// (plan once: owns the transfer and a buffer).
+pub(super) struct FineDisplacement {
+    transfer: Transfer,
+    component: Vec<f64>,
+    component_fine: Vec<f64>,
+}
+
+impl FineDisplacement {
+    /// The prolongation from `mechanics_grid` to `grid`.
+    ///
+    /// # Errors
+    /// Grids that are not a coarsening of each other.
+    pub(super) fn new(grid: &Grid, mechanics_grid: &Grid) -> Result<Self> {
+        let transfer = Transfer::with_defaults(*grid, grid.nx() / mechanics_grid.nx())?;
+        Ok(Self {
+            transfer,
+            component: mechanics_grid.zeros(),
+            component_fine: grid.zeros(),
+        })
+    }
+
+    /// `fine` (interleaved, electrical grid) from `coarse` (interleaved, mechanics grid).
+    ///
+    /// # Errors
+    /// Fields that do not fit the grids.
+    pub(super) fn prolong(&mut self, coarse: &[f64], fine: &mut [f64]) -> Result<()> {
+        for c in 0..2 {
+            self.component.clear();
+            self.component.extend(coarse.iter().skip(c).step_by(2));
+            self.transfer
+                .prolong(&self.component, &mut self.component_fine)?;
+            for (dst, &src) in fine.iter_mut().skip(c).step_by(2).zip(&self.component_fine) {
+                *dst = src;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `tips.csv`, `tip_events.csv`, `tips.png`.
+fn write_tips(out: &Path, grid: &Grid, tracker: &TipTracker, v_end: &[f64]) -> Result<()> {
+    let mut text = String::from("t,id,charge,x,y,x_deformed,y_deformed,phase\n");
+    for r in tracker.rows() {
+        let ([x, y], [xd, yd]) = (r.position, r.deformed);
+        text.push_str(&format!(
+            "{},{},{},{x},{y},{xd},{yd},{}\n",
+            r.t, r.id, r.charge, r.phase
+        ));
+    }
+    io::write_atomic(out.join("tips.csv"), text.as_bytes())?;
+    let mut text = String::from("t,kind,ids\n");
+    for e in tracker.events() {
+        let ids: Vec<String> = e.ids.iter().map(u64::to_string).collect();
+        text.push_str(&format!("{},{},{}\n", e.t, e.kind.label(), ids.join(" ")));
+    }
+    io::write_atomic(out.join("tip_events.csv"), text.as_bytes())?;
+    let style = HeatMapStyle {
+        overlay: trajectory_segments(grid, tracker),
+        ..HeatMapStyle::titled("tip trajectories (white: +1, black: -1) over the final v")
+    };
+    io::heat_map(out.join("tips.png"), &Lattice::of_grid(grid), v_end, &style)
+}
+
+/// The trajectories as segments between consecutive samples of each tip, white for
+/// charge `+1`, black for `-1`; no segment across a periodic seam.
+fn trajectory_segments(grid: &Grid, tracker: &TipTracker) -> Vec<(io::Segment, io::Rgb)> {
+    let mut last: std::collections::HashMap<u64, [f64; 2]> = Default::default();
+    let mut segments = Vec::new();
+    let half = grid.extent().map(|l| 0.5 * l);
+    for r in tracker.rows() {
+        if let Some(p) = last.insert(r.id, r.position) {
+            let q = r.position;
+            if (q[0] - p[0]).abs() < half[0] && (q[1] - p[1]).abs() < half[1] {
+                let color = if r.charge > 0 { [255; 3] } else { [0; 3] };
+                segments.push(([p, q], color));
+            }
+        }
+    }
+    segments
+}
+
+/// `ecg.csv` (`t, phi_0, phi_1, ...`) and `ecg.png`.
+fn write_ecg(out: &Path, ecg: &PseudoEcg) -> Result<()> {
+    let mut text = String::from("t");
+    for k in 0..ecg.electrodes().len() {
+        text.push_str(&format!(",phi{k}"));
+    }
+    text.push('\n');
+    for row in ecg.rows() {
+        let line: Vec<String> = row.iter().map(f64::to_string).collect();
+        text.push_str(&line.join(","));
+        text.push('\n');
+    }
+    io::write_atomic(out.join("ecg.csv"), text.as_bytes())?;
+    let t: Vec<f64> = ecg.rows().iter().map(|r| r[0]).collect();
+    let columns: Vec<Vec<f64>> = (0..ecg.electrodes().len())
+        .map(|k| ecg.rows().iter().map(|r| r[k + 1]).collect())
+        .collect();
+    let labels: Vec<String> = ecg
+        .electrodes()
+        .iter()
+        .map(|e| format!("electrode ({}, {}, {})", e[0], e[1], e[2]))
+        .collect();
+    let series: Vec<io::Series> = labels
+        .iter()
+        .zip(&columns)
+        .map(|(label, phi)| io::Series::new(label, &t, phi))
+        .collect();
+    io::line_plot(
+        out.join("ecg.png"),
+        &series,
+        &io::LinePlotStyle {
+            labels: io::Labels::new("pseudo-ECG", "t", "phi"),
+            ..Default::default()
+        },
+    )
+}
