@@ -270,7 +270,11 @@ fn the_reference_sweep_writes_its_files() {
             .find(|l| l.starts_with(&format!("{beta},0,")))
             .unwrap();
         let column = lines[0].split(',').position(|c| c == "max_abs_j_minus_1");
-        row.split(',').nth(column.unwrap()).unwrap().parse::<f64>().unwrap()
+        row.split(',')
+            .nth(column.unwrap())
+            .unwrap()
+            .parse::<f64>()
+            .unwrap()
     };
     // the tips columns: a stable pair at the end of every run of this small map
     let tips_final = lines[0].split(',').position(|c| c == "tips_final").unwrap();
