@@ -144,7 +144,8 @@ fn the_ecg_of_a_contracting_tissue_differs_from_the_reference_one_only_when_it_m
 
 #[test]
 fn bad_output_keys_are_refused_naming_the_key() {
-    let cases: [(&str, fn(&mut Config)); 5] = [
+    type Spoil = fn(&mut Config);
+    let cases: [(&str, Spoil); 5] = [
         ("[output] electrodes", |c| {
             c.output.electrodes = vec![[0.0, 0.0, 0.0]]
         }),
