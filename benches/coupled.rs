@@ -7,7 +7,10 @@
 //!   prolongation of `F`, the conduction tensor and SAC refresh, then 50 electrical
 //!   steps with the tensor diffusion and the SAC (`CoupledStepper::advance_interval`);
 //! - `mechanics_interval/rigid`: 50 steps of the rigid stepper of `cardiomech init`
-//!   (constant-diagonal diffusion, no source).
+//!   (constant-diagonal diffusion, no source);
+//! - `mechanics_interval/measurements`: what every case measures once per interval by
+//!   default ([`cardiomech::study::Measurements`]: the tips, and the pseudo-ECG at two
+//!   electrodes on the deformed tissue), to be read against `coupled`.
 //!
 //! Both start from the same spiral: the `init` state of the default configuration
 //! (cached under Cargo's target tmp directory; the first run computes it), advanced by
@@ -20,8 +23,9 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
+use cardiomech::coupled::{IntervalReport, Observer, Sample, Timings};
 use cardiomech::electrics::NoSource;
-use cardiomech::study::{load_or_run_init, paper_stepper, Config};
+use cardiomech::study::{load_or_run_init, paper_stepper, Config, Measurements};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 
 fn mechanics_interval(c: &mut Criterion) {
@@ -67,6 +71,35 @@ fn mechanics_interval(c: &mut Criterion) {
             },
             BatchSize::LargeInput,
         )
+    });
+    let mut measurements = Measurements::new(
+        &config.output,
+        coupled.grid(),
+        coupled.mechanics_grid(),
+        Some(0),
+        coupled.conduction(),
+    )
+    .expect("measurements");
+    let report = IntervalReport {
+        newton: Default::default(),
+        max_abs_j_minus_1: 0.0,
+        mean_abs_j_minus_1: 0.0,
+    };
+    let mut sampled = state.clone();
+    group.bench_function("measurements", |b| {
+        b.iter(|| {
+            // a new time per sample, as the tracker asks
+            sampled.tissue.set_t(sampled.tissue.t() + 1.0);
+            let sample = Sample {
+                state: &sampled,
+                grid: coupled.grid(),
+                mechanics_grid: coupled.mechanics_grid(),
+                deformation: coupled.deformation(),
+                report: &report,
+                timings: &Timings::default(),
+            };
+            pool.install(|| measurements.observe(black_box(&sample)).unwrap())
+        })
     });
     group.finish();
 

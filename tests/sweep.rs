@@ -280,7 +280,10 @@ fn the_reference_sweep_writes_its_files() {
     let tips_final = lines[0].split(',').position(|c| c == "tips_final").unwrap();
     for row in &lines[1..] {
         let tips: usize = row.split(',').nth(tips_final).unwrap().parse().unwrap();
-        assert!(tips.is_multiple_of(2), "charges of +-1 summing to 0 on the torus: {row}");
+        assert!(
+            tips.is_multiple_of(2),
+            "charges of +-1 summing to 0 on the torus: {row}"
+        );
     }
     assert!(0.0 < j_of(0.1) && j_of(0.1) < j_of(0.2) && j_of(0.2) < j_of(0.3));
     // a rerun reuses everything and computes nothing

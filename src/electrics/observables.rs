@@ -232,7 +232,7 @@ impl PhaseSingularities {
     /// # Errors
     /// [`Error::ShapeMismatch`] if a map does not fit the grid; [`Error::NonFinite`] if a
     /// value is not finite.
-    pub fn detect(&mut self, v: &[f64], w: &[f64]) -> Result<&[Tip]> {
+    pub fn detect<'a>(&mut self, v: &'a [f64], w: &'a [f64]) -> Result<&[Tip]> {
         self.grid.check_len("potential map v", v)?;
         self.grid.check_len("recovery map w", w)?;
         crate::grid::check_finite("potential map v", v)?;
@@ -240,16 +240,18 @@ impl PhaseSingularities {
         let [vr, wr] = self.reference;
         self.tips.clear();
         let g = self.grid;
+        let nx = g.nx();
+        let row = |f: &'a [f64], j: usize| &f[j * nx..(j + 1) * nx];
+        let mut candidates = vec![false; nx];
         for j in 0..g.ny() {
             let jp = g.neighbours_y(j).1;
-            for i in 0..g.nx() {
+            let (v0, v1, w0, w1) = (row(v, j), row(v, jp), row(w, j), row(w, jp));
+            mark_candidates(v0, v1, vr, w0, w1, wr, &mut candidates);
+            for i in (0..nx).filter(|&i| candidates[i]) {
                 let ip = g.neighbours_x(i).1;
-                let corners = [g.idx(i, j), g.idx(ip, j), g.idx(ip, jp), g.idx(i, jp)];
-                let dv = corners.map(|k| v[k] - vr);
-                let dw = corners.map(|k| w[k] - wr);
-                if one_sided(dv) || one_sided(dw) {
-                    continue;
-                }
+                // corners counter-clockwise: (i, j), (i+1, j), (i+1, j+1), (i, j+1)
+                let dv = [v0[i] - vr, v0[ip] - vr, v1[ip] - vr, v1[i] - vr];
+                let dw = [w0[i] - wr, w0[ip] - wr, w1[ip] - wr, w1[i] - wr];
                 let phase: [f64; 4] = std::array::from_fn(|k| dw[k].atan2(dv[k]));
                 let winding: f64 = (0..4)
                     .map(|k| wrap_angle(phase[(k + 1) % 4] - phase[k]))
@@ -271,10 +273,31 @@ impl PhaseSingularities {
     }
 }
 
-/// Whether the four values are all `> 0` or all `< 0`.
-#[inline]
-fn one_sided(d: [f64; 4]) -> bool {
-    d.iter().all(|&x| x > 0.0) || d.iter().all(|&x| x < 0.0)
+/// Marks the plaquettes `(i, i + 1)` between the rows `a0` (lower) and `a1` (upper) of
+/// `v` and of `w` (periodic along the row) whose corners are not all on one side of
+/// the reference, for `v` and for `w`: the only ones that can carry a charge. A loop
+/// without branches over the row, so that it vectorises.
+fn mark_candidates(
+    v0: &[f64],
+    v1: &[f64],
+    vr: f64,
+    w0: &[f64],
+    w1: &[f64],
+    wr: f64,
+    out: &mut [bool],
+) {
+    let n = out.len();
+    let straddles = |a: f64, b: f64, c: f64, d: f64, r: f64| {
+        let above = (a > r) & (b > r) & (c > r) & (d > r);
+        let below = (a < r) & (b < r) & (c < r) & (d < r);
+        !(above | below)
+    };
+    for i in 0..n - 1 {
+        out[i] = straddles(v0[i], v0[i + 1], v1[i], v1[i + 1], vr)
+            & straddles(w0[i], w0[i + 1], w1[i], w1[i + 1], wr);
+    }
+    out[n - 1] = straddles(v0[n - 1], v0[0], v1[n - 1], v1[0], vr)
+        & straddles(w0[n - 1], w0[0], w1[n - 1], w1[0], wr);
 }
 
 /// The point `[s, t]` of the unit square where the bilinear interpolants of `f` and `g`

@@ -150,52 +150,64 @@ impl PseudoEcg {
 
     /// The sums over row `j` of `h^2 J (D F^-T Grad V) · (x - e) / r^3`, per electrode.
     fn row_sums(&self, j: usize, placement: Placement<'_>) -> Vec<f64> {
-        let (g, nx) = (self.grid, self.grid.nx());
-        let mut x = vec![0.0; nx];
-        let mut y = vec![0.0; nx];
-        let mut fx = vec![0.0; nx];
-        let mut fy = vec![0.0; nx];
-        for i in 0..nx {
-            let k = g.idx(i, j);
-            let (at, flux) = self.node(k, g.coords(i, j), placement);
-            (x[i], y[i], fx[i], fy[i]) = (at[0], at[1], flux[0], flux[1]);
+        let g = self.grid;
+        let (nx, row) = (g.nx(), j * g.nx()..(j + 1) * g.nx());
+        let (gx, gy) = (&self.gx[row.clone()], &self.gy[row.clone()]);
+        let [x0, y] = g.coords(0, j);
+        let mut x: Vec<f64> = (0..nx).map(|i| x0 + i as f64 * g.h()).collect();
+        let mut y = vec![y; nx];
+        // J F^-T Grad V = adj(F)^T Grad V, adj(F)^T = [[F22, -F21], [-F12, F11]]
+        let (mut qx, mut qy) = (gx.to_vec(), gy.to_vec());
+        if let Placement::Deformed {
+            deformation,
+            displacement,
+        } = placement
+        {
+            let f = |r, c| &deformation.component(r, c)[row.clone()];
+            let (f11, f12, f21, f22) = (f(0, 0), f(0, 1), f(1, 0), f(1, 1));
+            for i in 0..nx {
+                qx[i] = f22[i] * gx[i] - f21[i] * gy[i];
+                qy[i] = -f12[i] * gx[i] + f11[i] * gy[i];
+            }
+            let u = &displacement[2 * row.start..2 * row.end];
+            for i in 0..nx {
+                x[i] += u[2 * i];
+                y[i] += u[2 * i + 1];
+            }
         }
+        self.apply_conductivity(row.start, placement, &mut qx, &mut qy);
+        let area = g.cell_area();
         self.electrodes
             .iter()
-            .map(|e| {
-                let z2 = e[2] * e[2];
-                let mut sum = 0.0;
-                for i in 0..nx {
-                    let (dx, dy) = (x[i] - e[0], y[i] - e[1]);
-                    let r2 = dx * dx + dy * dy + z2;
-                    sum += (fx[i] * dx + fy[i] * dy) / (r2 * r2.sqrt());
-                }
-                sum * g.cell_area()
-            })
+            .map(|&e| area * electrode_sum(&x, &y, &qx, &qy, e))
             .collect()
     }
 
-    /// The position `x` of node `k` (reference position `at`) and `J D F^-T Grad V` there.
-    #[inline]
-    fn node(&self, k: usize, at: [f64; 2], placement: Placement<'_>) -> ([f64; 2], [f64; 2]) {
-        let grad = [self.gx[k], self.gy[k]];
-        let (f, x) = match placement {
-            Placement::Reference => (Mat2::identity(), at),
-            Placement::Deformed {
-                deformation,
-                displacement,
-            } => (
-                deformation.at(k),
-                [at[0] + displacement[2 * k], at[1] + displacement[2 * k + 1]],
-            ),
+    /// `q <- D q` along the row starting at node `start`: a constant `D` for a fixed
+    /// conductivity, `D(F)` node by node for one that follows the fibres.
+    fn apply_conductivity(
+        &self,
+        start: usize,
+        placement: Placement<'_>,
+        qx: &mut [f64],
+        qy: &mut [f64],
+    ) {
+        let tensor = |k: usize| {
+            let f = match placement {
+                Placement::Reference => Mat2::identity(),
+                Placement::Deformed { deformation, .. } => deformation.at(k),
+            };
+            self.conductivity.spatial(&f, &self.fibres.at(k))
         };
-        let d = self.conductivity.spatial(&f, &self.fibres.at(k));
-        // J F^-T = adj(F)^T = [[F22, -F21], [-F12, F11]]
-        let q = [
-            f[(1, 1)] * grad[0] - f[(1, 0)] * grad[1],
-            -f[(0, 1)] * grad[0] + f[(0, 0)] * grad[1],
-        ];
-        (x, [d.xx * q[0] + d.xy * q[1], d.xy * q[0] + d.yy * q[1]])
+        if let Conductivity::Fixed { dxx, dyy } = self.conductivity {
+            qx.iter_mut().for_each(|q| *q *= dxx);
+            qy.iter_mut().for_each(|q| *q *= dyy);
+            return;
+        }
+        for (i, (a, b)) in qx.iter_mut().zip(qy.iter_mut()).enumerate() {
+            let d = tensor(start + i);
+            (*a, *b) = (d.xx * *a + d.xy * *b, d.xy * *a + d.yy * *b);
+        }
     }
 
     /// Records `phi` at time `t` (see [`PseudoEcg::potentials`]).
@@ -239,3 +251,40 @@ impl PseudoEcg {
 
 /// Name of the ECG's array in a checkpoint.
 pub const ROWS: &str = "ecg_rows";
+
+/// `sum_i (qx_i dx_i + qy_i dy_i) / r_i^3` with `d = x_i - e`, `r^2 = dx^2 + dy^2 + ez^2`,
+/// in eight lanes summed in a fixed order: the same bits on every CPU and variant (no
+/// fused multiply-add), vectorised where the CPU allows.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512vl+avx512dq+avx512bw+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn electrode_sum(x: &[f64], y: &[f64], qx: &[f64], qy: &[f64], e: [f64; 3]) -> f64 {
+    const LANES: usize = 8;
+    let z2 = e[2] * e[2];
+    let term = |x: f64, y: f64, qx: f64, qy: f64| {
+        let (dx, dy) = (x - e[0], y - e[1]);
+        let r2 = dx * dx + dy * dy + z2;
+        (qx * dx + qy * dy) / (r2 * r2.sqrt())
+    };
+    fn chunks(f: &[f64]) -> std::slice::ChunksExact<'_, f64> {
+        f.chunks_exact(LANES)
+    }
+    let mut lanes = [0.0; LANES];
+    for (((x, y), qx), qy) in chunks(x).zip(chunks(y)).zip(chunks(qx)).zip(chunks(qy)) {
+        for l in 0..LANES {
+            lanes[l] += term(x[l], y[l], qx[l], qy[l]);
+        }
+    }
+    let tail: f64 = chunks(x)
+        .remainder()
+        .iter()
+        .zip(chunks(y).remainder())
+        .zip(chunks(qx).remainder())
+        .zip(chunks(qy).remainder())
+        .map(|(((&x, &y), &qx), &qy)| (x, y, qx, qy))
+        .map(|(x, y, qx, qy)| term(x, y, qx, qy))
+        .sum();
+    lanes.iter().sum::<f64>() + tail
+}
