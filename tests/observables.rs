@@ -3,7 +3,7 @@
 use std::f64::consts::{PI, TAU};
 
 use cardiomech::electrics::observables::{
-    wavelengths, ActivationMap, PhaseSingularities, UpstrokeDetector, DEFAULT_LEVEL,
+    wavelengths, PhaseSingularities, UpstrokeDetector, DEFAULT_LEVEL,
 };
 use cardiomech::Grid;
 
@@ -175,19 +175,21 @@ fn activation_times_of_a_travelling_front() {
     // linear in t around the crossing, so interpolation is exact
     let grid = Grid::try_new(40, 4, 1.0, [0.0, 0.0]).unwrap();
     let (c, width, dt) = (0.8, 5.0, 0.3);
-    let mut map = ActivationMap::try_new(grid, 0.5).unwrap();
+    let mut map = cardiomech::measure::ActivationTimes::try_new(grid, 0.5).unwrap();
     for step in 0..80 {
         let t = dt * step as f64;
         let v = grid.sample(|x, _| (0.5 + (c * t - x) / width).clamp(0.0, 1.0));
         map.record(t, &v).unwrap();
     }
     let t_end = dt * 79.0;
-    for (n, time) in map.times().iter().enumerate() {
+    assert_eq!(map.beats().len(), 1, "one front, one beat");
+    for (n, &t) in map.beats()[0].iter().enumerate() {
         let x = grid.coords(grid.ij(n).0, 0)[0];
-        match time {
-            Some(t) => assert!((t - x / c).abs() < 1e-12, "x = {x}: {t} vs {}", x / c),
+        if t.is_finite() {
+            assert!((t - x / c).abs() < 1e-12, "x = {x}: {t} vs {}", x / c);
+        } else {
             // node 0 starts above the level (no upward crossing); the far ones are late
-            None => assert!(x == 0.0 || x / c > t_end),
+            assert!(x == 0.0 || x / c > t_end);
         }
     }
     assert!((map.activated_fraction() - 18.0 / 40.0).abs() < 1e-12);

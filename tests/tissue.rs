@@ -278,7 +278,10 @@ fn protocols_lay_down_the_paper_segments_and_break() {
         toml::from_str::<Protocol>("kind = \"broken-wave\"").unwrap()
     );
     let literal: Protocol = toml::from_str("kind = \"literal\"\n[segments]\nw_r = 0.5").unwrap();
-    assert_eq!(literal.segments().w_r, 0.5);
+    assert_eq!(
+        literal.segments(&Grid::paper_electrical()).unwrap().w_r,
+        0.5
+    );
     assert!(toml::from_str::<Protocol>("kind = \"ring\"").is_err());
     // the break keeps only -40 <= X < 40, Y >= 2
     let b = BrokenWave::default();

@@ -9,7 +9,8 @@
 //! - [`wavelengths`]: the mean distance between successive upward crossings along every
 //!   row (**wavelength along X**) and every column (**along Y**), periodic;
 //! - [`PhaseSingularities`]: spiral **tips** as phase singularities of the `(v, w)` map;
-//! - [`ActivationMap`]: the first **activation time** of every node, fed sample by sample.
+//!
+//! The activation times of every beat are in [`crate::measure::activation`].
 
 use crate::error::{ensure_finite, Error, Result};
 use crate::grid::Grid;
@@ -20,7 +21,7 @@ pub const DEFAULT_LEVEL: f64 = 0.5;
 /// Where in `[0, 1]` between two samples `a < level <= b` the level is crossed, if it is
 /// crossed upward.
 #[inline]
-fn upward_crossing(a: f64, b: f64, level: f64) -> Option<f64> {
+pub(crate) fn upward_crossing(a: f64, b: f64, level: f64) -> Option<f64> {
     (a < level && b >= level).then(|| (level - a) / (b - a))
 }
 
@@ -366,71 +367,5 @@ fn wrap_angle(a: f64) -> f64 {
         r + TAU
     } else {
         r
-    }
-}
-
-/// The first activation time of every node: the first upward crossing of `level`,
-/// linearly interpolated in time, fed map by map.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ActivationMap {
-    grid: Grid,
-    level: f64,
-    last: Option<f64>,
-    previous: Vec<f64>,
-    times: Vec<Option<f64>>,
-}
-
-impl ActivationMap {
-    /// An empty map for fields on `grid`, crossings of `level`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] if `level` is not finite.
-    pub fn try_new(grid: Grid, level: f64) -> Result<Self> {
-        ensure_finite("crossing level", level)?;
-        Ok(Self {
-            grid,
-            level,
-            last: None,
-            previous: grid.zeros(),
-            times: vec![None; grid.len()],
-        })
-    }
-
-    /// Feeds the potential map `v` at time `t` (no allocation).
-    ///
-    /// # Errors
-    /// [`Error::ShapeMismatch`] if `v` does not fit the grid; [`Error::InvalidParameter`]
-    /// if `t` is not finite or does not increase.
-    pub fn record(&mut self, t: f64, v: &[f64]) -> Result<()> {
-        self.grid.check_len("potential map", v)?;
-        ensure_finite("sample time", t)?;
-        if let Some(t0) = self.last {
-            if t <= t0 {
-                return Err(Error::InvalidParameter {
-                    name: "sample time",
-                    value: t,
-                    reason: "must increase from sample to sample",
-                });
-            }
-            let level = self.level;
-            for ((time, &a), &b) in self.times.iter_mut().zip(&self.previous).zip(v) {
-                if time.is_none() {
-                    *time = upward_crossing(a, b, level).map(|s| t0 + s * (t - t0));
-                }
-            }
-        }
-        self.previous.copy_from_slice(v);
-        self.last = Some(t);
-        Ok(())
-    }
-
-    /// The first activation time of every node (`None`: not activated yet).
-    pub fn times(&self) -> &[Option<f64>] {
-        &self.times
-    }
-
-    /// The fraction of nodes activated so far.
-    pub fn activated_fraction(&self) -> f64 {
-        self.times.iter().filter(|t| t.is_some()).count() as f64 / self.times.len() as f64
     }
 }

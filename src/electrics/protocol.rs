@@ -119,7 +119,98 @@ impl Default for BrokenWave {
     }
 }
 
-/// A spiral-initiation protocol (TOML: `kind = "broken-wave"` or `kind = "literal"`
+/// A plane wave started along one edge (S1): an excited band `width` wide at the low
+/// edge of the domain along `along` and, across the periodic seam behind it, a
+/// refractory band of the same width (`w = w_r`), so that the wave travels one way,
+/// towards increasing `along`. For conduction-velocity measurements
+/// ([`crate::measure::activation`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlaneWave {
+    /// Direction of travel: `"x"` or `"y"`.
+    pub along: Direction,
+    /// Width of the excited and refractory bands (length units).
+    pub width: f64,
+    /// Recovery value of the refractory band.
+    pub w_r: f64,
+}
+
+/// A direction of the grid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Along X.
+    #[default]
+    X,
+    /// Along Y.
+    Y,
+}
+
+impl Default for PlaneWave {
+    fn default() -> Self {
+        Self {
+            along: Direction::X,
+            width: 4.0,
+            w_r: 1.0,
+        }
+    }
+}
+
+impl PlaneWave {
+    /// The excited and refractory bands on `grid`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a width that is not positive or leaves no room
+    /// for the wave (more than a quarter of the domain).
+    pub fn segments(&self, grid: &Grid) -> Result<Segments> {
+        let ([x0, y0], [lx, ly]) = (grid.origin(), grid.extent());
+        let length = match self.along {
+            Direction::X => lx,
+            Direction::Y => ly,
+        };
+        crate::error::ensure_positive("plane-wave width", self.width)?;
+        if self.width > 0.25 * length {
+            return Err(Error::InvalidParameter {
+                name: "plane-wave width",
+                value: self.width,
+                reason: "must be at most a quarter of the domain along the wave",
+            });
+        }
+        let (w, pad) = (self.width, 1.0);
+        // the bands span the whole domain across the wave (with a margin: regions are
+        // half-open boxes of coordinates)
+        let across = |lo: f64, l: f64| [lo - pad, lo + l + pad];
+        let (excited, refractory) = match self.along {
+            Direction::X => (
+                Region {
+                    x: [x0, x0 + w],
+                    y: across(y0, ly),
+                },
+                Region {
+                    x: [x0 + lx - w, x0 + lx],
+                    y: across(y0, ly),
+                },
+            ),
+            Direction::Y => (
+                Region {
+                    x: across(x0, lx),
+                    y: [y0, y0 + w],
+                },
+                Region {
+                    x: across(x0, lx),
+                    y: [y0 + ly - w, y0 + ly],
+                },
+            ),
+        };
+        Ok(Segments {
+            excited,
+            refractory,
+            w_r: self.w_r,
+        })
+    }
+}
+
+/// An initiation protocol (TOML: `kind = "broken-wave"`, `"literal"` or `"plane-wave"`
 /// plus the fields of the variant).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
@@ -128,6 +219,8 @@ pub enum Protocol {
     BrokenWave(BrokenWave),
     /// The paper's literal segments ([`Literal`]).
     Literal(Literal),
+    /// A plane wave from one edge ([`PlaneWave`]).
+    PlaneWave(PlaneWave),
 }
 
 impl Default for Protocol {
@@ -211,14 +304,18 @@ impl Protocol {
         grid: &Grid,
         model: &M,
     ) -> Result<TissueState<T>> {
-        self.segments().initial_state(grid, model)
+        self.segments(grid)?.initial_state(grid, model)
     }
 
-    /// The segments of either variant.
-    pub fn segments(&self) -> &Segments {
+    /// The segments of the protocol on `grid`.
+    ///
+    /// # Errors
+    /// As [`PlaneWave::segments`].
+    pub fn segments(&self, grid: &Grid) -> Result<Segments> {
         match self {
-            Protocol::BrokenWave(b) => &b.segments,
-            Protocol::Literal(l) => &l.segments,
+            Protocol::BrokenWave(b) => Ok(b.segments),
+            Protocol::Literal(l) => Ok(l.segments),
+            Protocol::PlaneWave(p) => p.segments(grid),
         }
     }
 
@@ -242,7 +339,7 @@ impl Protocol {
                 ensure_non_negative("break_time", b.break_time)?;
                 Some((b, steps_to(b.break_time, stepper.dt()))).filter(|&(_, n)| n <= n_total)
             }
-            Protocol::Literal(_) => None,
+            Protocol::Literal(_) | Protocol::PlaneWave(_) => None,
         };
         let n_before = break_at.map_or(n_total, |(_, n)| n);
         stepper.run(&mut state, n_before, &NoSource)?;

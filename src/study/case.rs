@@ -25,7 +25,7 @@ use crate::kinematics::ActivationLaw;
 use crate::real::Real;
 use crate::transfer::Deformation;
 
-use super::measurements::{Measurements, TipsSummary};
+use super::measurements::{ActivationSummary, Measurements, TipsSummary};
 use super::models::IonicChoice;
 use super::outputs::{self, create_dir, write_json, write_probes};
 use super::{Config, Output, RunRecorder};
@@ -153,6 +153,10 @@ pub struct RunSummary {
     /// The spiral tips (absent when `[output] tips = false`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tips: Option<TipsSummary>,
+    /// The activation and conduction velocity (absent when `[output] activation =
+    /// false`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub activation: Option<ActivationSummary>,
 }
 
 /// How [`run_case_with`] treats a checkpoint left in its output directory by an
@@ -473,6 +477,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             t_end: self.settings.t_end,
             version: env!("CARGO_PKG_VERSION").into(),
             tips: measurements.tips_summary(),
+            activation: measurements.activation_summary()?,
         };
         Ok(Simulation {
             grid: *self.stepper.grid(),

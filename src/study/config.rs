@@ -111,6 +111,10 @@ pub struct Output {
     /// Whether the ECG sees the tissue `"deformed"` (it moves under the electrodes) or in
     /// its `"reference"` configuration.
     pub ecg_configuration: EcgConfiguration,
+    /// Record the activation time of every node for every beat and the conduction
+    /// velocity (`activation.npy`, `cv.npy`, `activation.png`, `summary.json`
+    /// `activation`; [`crate::measure::activation`]).
+    pub activation: bool,
 }
 
 impl Output {
@@ -175,6 +179,7 @@ impl Default for Output {
             electrodes: vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]],
             ecg_every: 1,
             ecg_configuration: EcgConfiguration::Deformed,
+            activation: true,
         }
     }
 }
@@ -368,7 +373,7 @@ pub const TABLE_COMMENTS: &[(&str, &str)] = &[
     ("mechanics", "The quasi-static mechanics: node spacing (in electrical nodes) and the Newton solver."),
     ("material", "The strain energy: kind = \"neo-hookean-penalty\" (paper) or \"holzapfel-ogden\", each with a quadratic volumetric penalty."),
     ("analysis", "The correlation analysis of Cmax(t) and its classification thresholds."),
-    ("output", "Probes, the deformed-grid picture's amplification, the checkpoint interval, the tip tracking and the pseudo-ECG (electrodes = [] turns it off)."),
+    ("output", "Probes, the deformed-grid picture's amplification, the checkpoint interval, the tip tracking, the pseudo-ECG (electrodes = [] turns it off) and the activation maps."),
 ];
 
 /// Writes `comment` as `# ` lines of at most 88 characters.

@@ -6,15 +6,18 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::conduction::DeformedConduction;
+use crate::conduction::{DeformedConduction, FibreField};
 use crate::coupled::{Observer, Sample};
-use crate::electrics::observables::PhaseSingularities;
+use crate::electrics::observables::{PhaseSingularities, DEFAULT_LEVEL};
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::io::{self, Checkpoint, HeatMapStyle, Lattice};
+use crate::measure::activation::{conduction_velocity, mean_velocity_along};
 use crate::measure::ecg::EcgConfiguration;
-use crate::measure::{Placement, PseudoEcg, TipEventKind, TipStatistics, TipTracker};
+use crate::measure::{
+    ActivationTimes, Placement, PseudoEcg, TipEventKind, TipStatistics, TipTracker,
+};
 use crate::transfer::Transfer;
 
 use super::Output;
@@ -24,6 +27,37 @@ use super::Output;
 pub struct Measurements {
     tips: Option<Tips>,
     ecg: Option<Ecg>,
+    activation: Option<Activation>,
+}
+
+/// The activation times and the fibres (for the speed along and across them).
+struct Activation {
+    times: ActivationTimes,
+    fibres: FibreField,
+}
+
+/// Largest difference of the activation times of two opposite neighbours at which the
+/// conduction velocity is still computed (time units): a larger one is a wave break,
+/// a collision or another beat inside the stencil.
+pub const CV_MAX_DELAY: f64 = 5.0;
+
+/// Angle (radians) within which a propagation direction counts as along (or across)
+/// the fibre in [`ActivationSummary`].
+pub const CV_ANGLE_TOLERANCE: f64 = 0.1;
+
+/// What `summary.json` says of the activation (`activation`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ActivationSummary {
+    /// Beats recorded (the most activations of one node).
+    pub beats: usize,
+    /// Fraction of the nodes activated at least once.
+    pub activated_fraction: f64,
+    /// Mean conduction velocity of the first beat over the nodes where it propagates
+    /// along the fibre (within [`CV_ANGLE_TOLERANCE`]), reference configuration
+    /// (`None`: no such node). For a plane wave along the fibres, its speed.
+    pub cv_along_fibre: Option<f64>,
+    /// Likewise across the fibre.
+    pub cv_across_fibre: Option<f64>,
 }
 
 /// The tip tracker and the ionic state it pairs with `v`.
@@ -108,7 +142,17 @@ impl Measurements {
                 u_fine: vec![0.0; 2 * grid.len()],
             })
         };
-        Ok(Self { tips, ecg })
+        let activation = output.activation.then(|| -> Result<Activation> {
+            Ok(Activation {
+                times: ActivationTimes::try_new(*grid, DEFAULT_LEVEL)?,
+                fibres: conduction.fibres().clone(),
+            })
+        });
+        Ok(Self {
+            tips,
+            ecg,
+            activation: activation.transpose()?,
+        })
     }
 
     /// Measures the initial condition (at rest mechanically: the reference
@@ -124,6 +168,9 @@ impl Measurements {
         if let Some(e) = &mut self.ecg {
             e.ecg.record(tissue.t(), tissue.v(), Placement::Reference)?;
         }
+        if let Some(a) = &mut self.activation {
+            a.times.record(tissue.t(), tissue.v())?;
+        }
         Ok(())
     }
 
@@ -135,6 +182,42 @@ impl Measurements {
     /// The pseudo-ECG, if taken.
     pub fn ecg(&self) -> Option<&PseudoEcg> {
         self.ecg.as_ref().map(|e| &e.ecg)
+    }
+
+    /// The activation times, if recorded.
+    pub fn activation(&self) -> Option<&ActivationTimes> {
+        self.activation.as_ref().map(|a| &a.times)
+    }
+
+    /// What `summary.json` says of the activation (`None`: not recorded).
+    ///
+    /// # Errors
+    /// As [`conduction_velocity`].
+    pub fn activation_summary(&self) -> Result<Option<ActivationSummary>> {
+        let Some(a) = &self.activation else {
+            return Ok(None);
+        };
+        let (times, fibres) = (&a.times, &a.fibres);
+        let (mut along, mut across) = (None, None);
+        if let Some(first) = times.beats().first() {
+            let (speed, direction) = conduction_velocity(times.grid(), first, None, CV_MAX_DELAY)?;
+            let fibre = |k: usize| {
+                let n = fibres.at(k);
+                [n.x, n.y]
+            };
+            along = mean_velocity_along(&speed, &direction, fibre, CV_ANGLE_TOLERANCE);
+            let normal = |k: usize| {
+                let [x, y] = fibre(k);
+                [-y, x]
+            };
+            across = mean_velocity_along(&speed, &direction, normal, CV_ANGLE_TOLERANCE);
+        }
+        Ok(Some(ActivationSummary {
+            beats: times.beats().len(),
+            activated_fraction: times.activated_fraction(),
+            cv_along_fibre: along,
+            cv_across_fibre: across,
+        }))
     }
 
     /// What `summary.json` says of the tips (`None`: not tracked).
@@ -168,8 +251,12 @@ impl Measurements {
             Some(t) => t.tracker.save(chk),
             None => chk,
         };
-        match &self.ecg {
+        let chk = match &self.ecg {
             Some(e) => e.ecg.save(chk),
+            None => chk,
+        };
+        match &self.activation {
+            Some(a) => a.times.save(chk),
             None => chk,
         }
     }
@@ -185,11 +272,16 @@ impl Measurements {
         if let Some(e) = &mut self.ecg {
             e.ecg.restore(chk, path)?;
         }
+        if let Some(a) = &mut self.activation {
+            a.times.restore(chk, path)?;
+        }
         Ok(())
     }
 
     /// Writes the files of the measurements into `out`: `tips.csv`, `tip_events.csv`
-    /// and `tips.png` (the trajectories over the final `v`), `ecg.csv` and `ecg.png`.
+    /// and `tips.png` (the trajectories over the final `v`), `ecg.csv` and `ecg.png`,
+    /// `activation.npy` and `cv.npy` (beats x ny x nx, `NaN` where undefined; the speed
+    /// in the reference configuration) and `activation.png` (the first beat).
     ///
     /// # Errors
     /// I/O and drawing errors.
@@ -199,6 +291,9 @@ impl Measurements {
         }
         if let Some(ecg) = self.ecg() {
             write_ecg(out, ecg)?;
+        }
+        if let Some(times) = self.activation() {
+            write_activation(out, times)?;
         }
         Ok(())
     }
@@ -216,6 +311,9 @@ impl Observer for Measurements {
             };
             tips.tracker
                 .track(tissue.t(), tissue.v(), &w, Some(&deform))?;
+        }
+        if let Some(a) = &mut self.activation {
+            a.times.record(tissue.t(), tissue.v())?;
         }
         if let Some(e) = &mut self.ecg {
             if sample.state.intervals.is_multiple_of(e.every) {
@@ -353,4 +451,29 @@ fn write_ecg(out: &Path, ecg: &PseudoEcg) -> Result<()> {
             ..Default::default()
         },
     )
+}
+
+/// `activation.npy`, `cv.npy` and `activation.png`.
+fn write_activation(out: &Path, times: &ActivationTimes) -> Result<()> {
+    let grid = *times.grid();
+    let shape = [times.beats().len(), grid.ny(), grid.nx()];
+    io::npy::write(out.join("activation.npy"), &shape, &times.beats().concat())?;
+    let speeds = times
+        .beats()
+        .iter()
+        .map(|beat| conduction_velocity(&grid, beat, None, CV_MAX_DELAY).map(|c| c.0))
+        .collect::<Result<Vec<_>>>()?;
+    io::npy::write(out.join("cv.npy"), &shape, &speeds.concat())?;
+    match times.beats().first() {
+        Some(first) => io::heat_map(
+            out.join("activation.png"),
+            &Lattice::of_grid(&grid),
+            first,
+            &HeatMapStyle {
+                value_label: Some("time".into()),
+                ..HeatMapStyle::titled("activation time of the first beat (grey: none)")
+            },
+        ),
+        None => Ok(()),
+    }
 }

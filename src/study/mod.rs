@@ -10,7 +10,7 @@
 //! | `prerun` | the cached rigid initial condition: [`run_init`], [`load_or_run_init`] |
 //! | `case` | one coupled case of any models: [`Case`], [`CaseSettings`], [`run_case_with`] |
 //! | `recorder` | [`RunRecorder`]: the `Cmax`, probe and area-change recording, checkpointable |
-//! | `measurements` | [`Measurements`]: the spiral tips and the pseudo-ECG of every case, checkpointable |
+//! | `measurements` | [`Measurements`]: the spiral tips, the pseudo-ECG and the activation maps of every case, checkpointable |
 //! | `outputs` | the files: pictures, probes, VTK, JSON, state checkpoints |
 //! | `models` | the models chosen in a [`Config`] and the one dispatch to their types: [`with_stepper`], [`with_ionic_model`] |
 //! | `configured` | the case of a [`Config`]: [`run_case`], [`simulate`], the paper's stepper |
@@ -38,7 +38,9 @@ pub use configured::{
     ensure_run_fits, paper_stepper, paper_stepper_in, run_case, simulate, PaperStepper,
     SimulateOptions, RUN_BYTES_PER_NODE, RUN_CONFIG,
 };
-pub use measurements::{Measurements, TipsSummary};
+pub use measurements::{
+    ActivationSummary, Measurements, TipsSummary, CV_ANGLE_TOLERANCE, CV_MAX_DELAY,
+};
 pub use models::{
     coupled_stepper, with_ionic_model, with_mechanics, with_stepper, ActivationChoice, IonicChoice,
     IonicVisitor, MaterialChoice, MechanicsVisitor, StepperVisitor,
