@@ -25,7 +25,7 @@
 //! | [`sac`] | the stretch-activated current's formula (eq. (16)), for the cell and the tissue |
 //! | [`coupled`] | the coupled stepper of any ionic model, strain energy, activation law and SAC, its observers |
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
-//! | [`measure`] | what researchers measure on a run: spiral tips over time |
+//! | [`measure`] | what researchers measure on a run: spiral tips over time, the pseudo-ECG, activation times and conduction velocity |
 //! | [`study`] | configuration, the cached initial condition, one coupled case of any models (record, checkpoint, resume, outputs) |
 //! | [`sweep`] | the `(beta, Gs)` stability map: resumable, parallel, sharded |
 //! | [`io`] | NPY, checkpoints, pictures, VTK |
