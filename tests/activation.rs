@@ -1,6 +1,8 @@
 //! Activation times and conduction velocity of plane waves: the anisotropy ratio
 //! `sqrt(Dxx / Dyy)`, convergence in `h`, and the speed on a stretched tissue.
 
+mod common;
+
 use cardiomech::conduction::{Conductivity, DeformedConduction, FibreField};
 use cardiomech::electrics::protocol::{Direction, PlaneWave, Prerun, Protocol};
 use cardiomech::electrics::{NoSource, TissueStepper};
@@ -9,7 +11,7 @@ use cardiomech::grid::Grid;
 use cardiomech::ionic::IonicModel;
 use cardiomech::measure::activation::{conduction_velocity, mean_velocity_along};
 use cardiomech::measure::ActivationTimes;
-use cardiomech::transfer::{Deformation, Transfer};
+use cardiomech::transfer::Deformation;
 
 /// Length of the strip along the wave.
 const LENGTH: f64 = 64.0;
@@ -126,22 +128,6 @@ fn plane_waves_along_and_across_the_fibres_conduct_in_the_ratio_sqrt_dxx_over_dy
     );
 }
 
-/// A deformation with `F` uniform on `grid`.
-fn uniform_deformation(grid: Grid, f: [f64; 4]) -> Deformation {
-    // F given on the electrical nodes themselves (a transfer of factor 1)
-    let mut transfer = Transfer::with_defaults(grid, 1).unwrap();
-    let fields = f.map(|c| vec![c; grid.len()]);
-    let mut out = Deformation::identity(grid);
-    transfer
-        .prolong_deformation_gradient(
-            [&fields[0], &fields[1], &fields[2], &fields[3]],
-            &FibreField::paper(),
-            &mut out,
-        )
-        .unwrap();
-    out
-}
-
 #[test]
 fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deformed_configuration() {
     // F = diag(lambda, 1): the model v_t = Div(J F^-1 D F^-T Grad v) + f is
@@ -157,7 +143,7 @@ fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deforme
         &first_beat(&prerun, &mut rigid, 50.0),
         None,
     );
-    let stretch = uniform_deformation(prerun.grid, [lambda, 0.0, 0.0, 1.0]);
+    let stretch = common::uniform_deformation(prerun.grid, [lambda, 0.0, 0.0, 1.0]);
     let conduction =
         DeformedConduction::try_new(prerun.grid, Conductivity::default(), FibreField::paper())
             .unwrap();

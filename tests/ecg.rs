@@ -1,10 +1,12 @@
 //! The pseudo-ECG against its closed form for uniform fronts, and the deformed
 //! configuration against the reference one of a moved or stretched sheet.
 
+mod common;
+
 use cardiomech::conduction::{Conductivity, FibreField};
 use cardiomech::grid::Grid;
 use cardiomech::measure::{Placement, PseudoEcg};
-use cardiomech::transfer::{Deformation, Transfer};
+use cardiomech::transfer::Deformation;
 
 const DXX: f64 = 2.0;
 
@@ -84,22 +86,6 @@ fn the_ecg_of_a_band_converges_to_the_closed_form_of_its_fronts() {
     }
 }
 
-/// A deformation with `F` uniform on `grid`.
-fn uniform_deformation(grid: Grid, f: [f64; 4]) -> Deformation {
-    let mut transfer = Transfer::with_defaults(grid, 4).unwrap();
-    let coarse = *transfer.coarse();
-    let fields = f.map(|c| vec![c; coarse.len()]);
-    let mut out = Deformation::identity(grid);
-    transfer
-        .prolong_deformation_gradient(
-            [&fields[0], &fields[1], &fields[2], &fields[3]],
-            &FibreField::paper(),
-            &mut out,
-        )
-        .unwrap();
-    out
-}
-
 #[test]
 fn a_translated_sheet_records_what_the_reference_one_records_at_the_moved_electrode() {
     let grid = Grid::try_new(80, 64, 1.0, [-40.0, -32.0]).unwrap();
@@ -136,7 +122,7 @@ fn a_uniformly_stretched_sheet_records_what_a_larger_grid_records() {
             [(lambda - 1.0) * x, (lambda - 1.0) * y]
         })
         .collect();
-    let stretch = uniform_deformation(grid, [lambda, 0.0, 0.0, lambda]);
+    let stretch = common::uniform_deformation(grid, [lambda, 0.0, 0.0, lambda]);
     let electrodes = vec![[0.0, 0.0, 8.0], [20.0, -10.0, 4.0]];
     let deformed = Placement::Deformed {
         deformation: &stretch,

@@ -79,3 +79,20 @@ pub fn fresh_dir(suite: &str, name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// A deformation with `F = [F11, F12, F21, F22]` uniform on `grid` (given on the
+/// electrical nodes themselves: a transfer of factor 1).
+#[allow(dead_code)]
+pub fn uniform_deformation(grid: Grid, f: [f64; 4]) -> cardiomech::transfer::Deformation {
+    let mut transfer = cardiomech::transfer::Transfer::with_defaults(grid, 1).unwrap();
+    let fields = f.map(|c| vec![c; grid.len()]);
+    let mut out = cardiomech::transfer::Deformation::identity(grid);
+    transfer
+        .prolong_deformation_gradient(
+            [&fields[0], &fields[1], &fields[2], &fields[3]],
+            &cardiomech::conduction::FibreField::paper(),
+            &mut out,
+        )
+        .unwrap();
+    out
+}
