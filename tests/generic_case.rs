@@ -208,3 +208,39 @@ fn a_checkpoint_of_another_ionic_model_is_not_resumed() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_case_stepped_in_pieces_checkpoints_and_resumes_to_the_state_of_one_advance() {
+    let new =
+        || study::Case::new(stepper().unwrap(), initial_condition(), settings(), false).unwrap();
+    let mut whole = new();
+    whole.advance(INTERVALS + 5, &mut []).unwrap();
+    let dir = fresh_dir("stepped");
+    let path = dir.join("pieces.chk");
+    let mut pieces = new();
+    pieces.advance(7, &mut []).unwrap();
+    pieces.advance(4, &mut []).unwrap();
+    pieces.write_checkpoint(&path).unwrap();
+    let mut resumed = new();
+    resumed.resume(&path).unwrap();
+    assert_eq!(resumed.state(), pieces.state());
+    // past the run's t_end too: the recording grows
+    resumed.advance(INTERVALS + 5 - 11, &mut []).unwrap();
+    assert_eq!(resumed.state(), whole.state());
+    assert_eq!(
+        resumed.recorder().trace().samples(),
+        whole.recorder().trace().samples()
+    );
+    assert_eq!(
+        resumed.measurements().tips().unwrap().rows(),
+        whole.measurements().tips().unwrap().rows()
+    );
+    // a checkpoint that cannot be used leaves the case as it was
+    std::fs::write(&path, b"not a checkpoint").unwrap();
+    let before = resumed.state().clone();
+    assert!(resumed.resume(&path).is_err());
+    assert_eq!(resumed.state(), &before);
+    resumed.advance(1, &mut []).unwrap();
+    whole.advance(1, &mut []).unwrap();
+    assert_eq!(resumed.state(), whole.state());
+}

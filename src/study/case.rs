@@ -368,7 +368,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
 
     /// Continues from the checkpoint at `path` if it belongs to this case (same
     /// identity, initial condition and ionic model, and at most the run's intervals
-    /// done); otherwise says why not, and the case is then unusable: build a new one.
+    /// done); otherwise says why not, and the case is unchanged.
     ///
     /// # Errors
     /// The reason the checkpoint was not used, as a sentence.
@@ -387,29 +387,117 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
                 chk.meta.model, expected.model
             ));
         }
-        let decoded = CoupledState::from_checkpoint(
-            &chk,
-            self.stepper.grid(),
-            self.stepper.mechanics_grid(),
-            self.stepper.ionic(),
-        )
-        .and_then(|state| {
-            if state.intervals > self.intervals {
-                return Err(Error::format(
-                    path,
-                    format!(
-                        "{} intervals done, more than the run's {}",
-                        state.intervals, self.intervals
-                    ),
-                ));
+        self.resume_from(&chk, path).map_err(|e| e.to_string())
+    }
+
+    /// Decodes everything from `chk` first, then takes it: on error the case is
+    /// unchanged (the stepper back at the case's own state).
+    fn resume_from(&mut self, chk: &Checkpoint, path: &Path) -> Result<()> {
+        let (stepper, intervals) = (&self.stepper, self.intervals);
+        let state = CoupledState::from_checkpoint(
+            chk,
+            stepper.grid(),
+            stepper.mechanics_grid(),
+            stepper.ionic(),
+        )?;
+        if state.intervals > intervals {
+            let reason = format!(
+                "{} intervals done, more than the run's {intervals}",
+                state.intervals
+            );
+            return Err(Error::format(path, reason));
+        }
+        let measurements = self.measurements.restored(chk, path)?;
+        let earlier = self
+            .stepper
+            .resume(&state)
+            .and_then(|()| self.recorder.restore(chk, path, &state));
+        match earlier {
+            Ok(earlier) => {
+                (self.state, self.measurements, self.earlier) = (state, measurements, earlier);
+                Ok(())
             }
-            self.stepper.resume(&state)?;
-            self.earlier = self.recorder.restore(&chk, path, &state)?;
-            self.measurements.restore(&chk, path)?;
-            Ok(state)
-        });
-        self.state = decoded.map_err(|e| e.to_string())?;
-        Ok(())
+            Err(e) => {
+                self.stepper.resume(&self.state)?;
+                Err(e)
+            }
+        }
+    }
+
+    /// Advances `intervals` more mechanics intervals, recording them (and past the
+    /// run's `t_end` if asked: the recording grows), calling `observers` after the
+    /// recording; returns whether the recorder asked to stop (the activity extinct for
+    /// `stop_after_extinction`). For callers that step a case themselves
+    /// (e.g. from Python); [`Case::run`] runs it to its end.
+    ///
+    /// # Errors
+    /// Numerical errors of the stepper and the observers' errors: the case then holds
+    /// the state of the last completed interval.
+    pub fn advance(&mut self, intervals: u64, observers: &mut [&mut dyn Observer]) -> Result<bool> {
+        let target = self.state.intervals.saturating_add(intervals);
+        self.advance_to(target, None, &mut |_, _| {}, observers)
+    }
+
+    /// Writes the state and everything recorded (the restart checkpoint of
+    /// `cardiomech run`, `docs/outputs.md`) to `path`, atomically.
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write_checkpoint(&self, path: &Path) -> Result<()> {
+        let mut timings = self.earlier;
+        timings += *self.stepper.timings();
+        let meta = self.metadata();
+        save_case(
+            &self.recorder,
+            &self.measurements,
+            &self.state,
+            meta,
+            &timings,
+        )
+        .write(path)
+    }
+
+    /// The stepper (grids, models, the deformation of the last interval).
+    pub fn stepper(&self) -> &CoupledStepper<M, E, A, T> {
+        &self.stepper
+    }
+
+    /// The recording so far.
+    pub fn recorder(&self) -> &RunRecorder {
+        &self.recorder
+    }
+
+    /// The tips, ECG and activation so far.
+    pub fn measurements(&self) -> &Measurements {
+        &self.measurements
+    }
+
+    /// Runs to the interval `target`, checkpointing to `checkpoint` every `[output]
+    /// checkpoint_every` intervals, `progress(done, total)` after every interval.
+    fn advance_to(
+        &mut self,
+        target: u64,
+        checkpoint: Option<&Path>,
+        progress: &mut dyn FnMut(u64, u64),
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<bool> {
+        let mut checkpoints = CheckpointObserver {
+            meta: self.metadata(),
+            recorder: &mut self.recorder,
+            measurements: &mut self.measurements,
+            path: checkpoint,
+            every: self.settings.output.checkpoint_every,
+            earlier: self.earlier,
+        };
+        let mut reporter = ProgressObserver {
+            total: self.intervals,
+            progress,
+        };
+        let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut reporter];
+        for observer in observers.iter_mut() {
+            all.push(&mut **observer);
+        }
+        self.stepper.run(&mut self.state, target, &mut all)
     }
 
     /// Runs the remaining intervals, checkpointing to `checkpoint` (if given) every
@@ -438,26 +526,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
         progress: &mut dyn FnMut(u64, u64),
         observers: &mut [&mut dyn Observer],
     ) -> Result<Simulation> {
-        let mut checkpoints = CheckpointObserver {
-            meta: self.metadata(),
-            recorder: &mut self.recorder,
-            measurements: &mut self.measurements,
-            path: checkpoint,
-            every: self.settings.output.checkpoint_every,
-            earlier: self.earlier,
-        };
-        let mut reporter = ProgressObserver {
-            total: self.intervals,
-            progress,
-        };
-        let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut reporter];
-        for observer in observers.iter_mut() {
-            let observer: &mut dyn Observer = &mut **observer;
-            all.push(observer);
-        }
-        let stopped_early = self
-            .stepper
-            .run(&mut self.state, self.intervals, &mut all)?;
+        let stopped_early = self.advance_to(self.intervals, checkpoint, progress, observers)?;
         let (recorder, measurements) = (self.recorder, self.measurements);
         let mut timings = self.earlier;
         timings += *self.stepper.timings();
@@ -642,13 +711,29 @@ impl Observer for CheckpointObserver<'_> {
         }
         let mut timings = self.earlier;
         timings += *sample.timings;
-        let chk = self
-            .recorder
-            .save(state.to_checkpoint(self.meta.clone()), &timings);
-        self.measurements.save(chk).write(path)
+        save_case(
+            self.recorder,
+            self.measurements,
+            state,
+            self.meta.clone(),
+            &timings,
+        )
+        .write(path)
     }
 
     fn wants_stop(&self) -> bool {
         self.recorder.wants_stop()
     }
+}
+
+/// The checkpoint of a case: its state with `meta`, then what the recorder and the
+/// measurements hold, and the time spent.
+fn save_case(
+    recorder: &RunRecorder,
+    measurements: &Measurements,
+    state: &CoupledState,
+    meta: Metadata,
+    timings: &Timings,
+) -> Checkpoint {
+    measurements.save(recorder.save(state.to_checkpoint(meta), timings))
 }

@@ -31,6 +31,7 @@ pub struct Measurements {
 }
 
 /// The activation times and the fibres (for the speed along and across them).
+#[derive(Clone)]
 struct Activation {
     times: ActivationTimes,
     fibres: FibreField,
@@ -61,6 +62,7 @@ pub struct ActivationSummary {
 }
 
 /// The tip tracker and the ionic state it pairs with `v`.
+#[derive(Clone)]
 struct Tips {
     tracker: TipTracker,
     recovery: usize,
@@ -68,6 +70,7 @@ struct Tips {
 
 /// The pseudo-ECG, its cadence and configuration, and the prolongation of the
 /// displacement to the electrical nodes.
+#[derive(Clone)]
 struct Ecg {
     ecg: PseudoEcg,
     every: u64,
@@ -261,21 +264,29 @@ impl Measurements {
         }
     }
 
-    /// Restores what [`Measurements::save`] stored in `chk` (read from `path`).
+    /// The measurements with the state [`Measurements::save`] stored in `chk` (read
+    /// from `path`); `self` is not changed.
     ///
     /// # Errors
     /// [`Error::Format`] for missing or damaged arrays.
-    pub fn restore(&mut self, chk: &Checkpoint, path: &Path) -> Result<()> {
-        if let Some(t) = &mut self.tips {
+    pub fn restored(&self, chk: &Checkpoint, path: &Path) -> Result<Self> {
+        let mut tips = self.tips.clone();
+        if let Some(t) = &mut tips {
             t.tracker.restore(chk, path)?;
         }
-        if let Some(e) = &mut self.ecg {
+        let mut ecg = self.ecg.clone();
+        if let Some(e) = &mut ecg {
             e.ecg.restore(chk, path)?;
         }
-        if let Some(a) = &mut self.activation {
+        let mut activation = self.activation.clone();
+        if let Some(a) = &mut activation {
             a.times.restore(chk, path)?;
         }
-        Ok(())
+        Ok(Self {
+            tips,
+            ecg,
+            activation,
+        })
     }
 
     /// Writes the files of the measurements into `out`: `tips.csv`, `tip_events.csv`
@@ -336,6 +347,7 @@ impl Observer for Measurements {
 
 /// Prolongs an interleaved displacement from the mechanics grid to the electrical one
 /// (plan once: owns the transfer and a buffer).
+#[derive(Clone)]
 pub(super) struct FineDisplacement {
     transfer: Transfer,
     component: Vec<f64>,
