@@ -27,6 +27,8 @@ fn small_config() -> Config {
     config.set_beta(0.2).unwrap();
     config.set_gs(0.3);
     config.output.checkpoint_every = 10;
+    // every measurement on, so that their resume is checked too
+    config.output.activation = true;
     config
 }
 
@@ -281,6 +283,9 @@ fn assert_same_outputs(a: &Path, b: &Path) {
         "tips.png",
         "ecg.csv",
         "ecg.png",
+        "activation.npy",
+        "cv.npy",
+        "activation.png",
     ] {
         assert!(a.contains_key(name), "{name} missing");
     }

@@ -113,7 +113,8 @@ pub struct Output {
     pub ecg_configuration: EcgConfiguration,
     /// Record the activation time of every node for every beat and the conduction
     /// velocity (`activation.npy`, `cv.npy`, `activation.png`, `summary.json`
-    /// `activation`; [`crate::measure::activation`]).
+    /// `activation`; [`crate::measure::activation`]). Off by default: the beats' maps
+    /// double the restart checkpoint of a spiral run (18 beats at 200 x 200: 5.8 MB).
     pub activation: bool,
 }
 
@@ -179,7 +180,7 @@ impl Default for Output {
             electrodes: vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]],
             ecg_every: 1,
             ecg_configuration: EcgConfiguration::Deformed,
-            activation: true,
+            activation: false,
         }
     }
 }
