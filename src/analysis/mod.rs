@@ -7,7 +7,7 @@
 //!   stable / unstable / vanishing classification;
 //! - [`CmaxTrace`]: records `Cmax`, its shift and the map amplitude frame by frame (what a
 //!   simulation observer or the `analyze` command feeds), then computes the indicators
-//!   and writes `cmax.csv`.
+//!   and writes `cmax.csv`; [`analyze_stack`] records a whole stack of maps.
 //!
 //! ```
 //! use cardiomech::analysis::{AnalysisConfig, Classification, CmaxTrace};
@@ -32,6 +32,7 @@
 pub mod correlation;
 pub mod indicators;
 mod reduce;
+mod stack;
 
 use std::path::Path;
 
@@ -39,6 +40,7 @@ use serde::{Deserialize, Serialize};
 
 pub use correlation::{Correlation, CorrelationPeak, Correlator};
 pub use indicators::{Classification, Indicators, Thresholds, UnstableKind};
+pub use stack::analyze_stack;
 
 use crate::error::{Error, Result};
 use crate::grid::Grid;

@@ -3,11 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use cardiomech::analysis::{AnalysisConfig, CmaxTrace, Correlation};
+use cardiomech::analysis::{analyze_stack, AnalysisConfig, Correlation};
 use cardiomech::error::{ensure_positive, Error, Result};
 use cardiomech::io::{self, npy};
 use cardiomech::study::plot_cmax;
-use cardiomech::Grid;
 
 /// Correlate every frame of a stack with the first and classify the spiral.
 #[derive(clap::Args)]
@@ -32,9 +31,7 @@ pub fn run(args: Args) -> Result<()> {
     let dt = ensure_positive("dt", args.dt)?;
     let stack = npy::read(&args.frames)?;
     let (count, ny, nx) = stack_shape(&args.frames, &stack.shape)?;
-    let frame_len = nx * ny;
-    check_frames_finite(&args.frames, &stack.data, nx, frame_len)?;
-    let grid = Grid::try_new(nx, ny, 1.0, [0.0, 0.0])?;
+    check_frames_finite(&args.frames, &stack.data, nx, nx * ny)?;
     let config = AnalysisConfig {
         correlation: if args.mean_removed {
             Correlation::MeanRemoved
@@ -43,13 +40,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         ..AnalysisConfig::default()
     };
-    let mut frames = stack.data.chunks_exact(frame_len);
-    let reference = frames.next().expect("the stack has at least one frame");
-    let mut trace = CmaxTrace::try_new(&grid, reference, &config)?;
-    trace.reserve(count);
-    for (k, frame) in std::iter::once(reference).chain(frames).enumerate() {
-        trace.record(k as f64 * dt, frame)?;
-    }
+    let trace = analyze_stack(&stack.data, (count, ny, nx), dt, &config)?;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
     trace.write_csv(args.out.join("cmax.csv"))?;
     let summary = trace.summary()?;

@@ -2,14 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use cardiomech::constitutive::{StrainEnergy, Vec2};
 use cardiomech::error::{ensure_non_negative, Error, Result};
-use cardiomech::grid::check_finite;
 use cardiomech::io::npy;
-use cardiomech::kinematics::ActivationLaw;
-use cardiomech::mechanics::{FibreField, QuasiStatic};
-use cardiomech::study::{with_mechanics, Config, MechanicsVisitor};
-use cardiomech::transfer::Transfer;
+use cardiomech::study::{solve_potential, Config, MechanicsSolution};
 use cardiomech::Grid;
 
 /// Solve the quasi-static active-strain problem for a potential map: `v` is restricted
@@ -51,49 +46,7 @@ fn read_potential(path: &Path) -> Result<(Grid, Vec<f64>)> {
         ));
     };
     let grid = Grid::try_new(nx, ny, 200.0 / nx as f64, [-100.0, -100.0])?;
-    check_finite("potential map", &array.data)?;
     Ok((grid, array.data))
-}
-
-/// The solved problem: what `mech` writes.
-struct Solved {
-    grid: Grid,
-    displacement: Vec<f64>,
-    report: cardiomech::mechanics::NewtonReport,
-    stats: cardiomech::mechanics::JacobianStats,
-}
-
-/// Solves the mechanics of the restricted potential with the configured material and
-/// activation law.
-struct Solve<'a> {
-    config: &'a Config,
-    grid: Grid,
-    v_coarse: Vec<f64>,
-}
-
-impl MechanicsVisitor for Solve<'_> {
-    type Output = Solved;
-
-    fn visit<E, A>(self, energy: E, law: A) -> Result<Solved>
-    where
-        E: StrainEnergy + Clone,
-        A: ActivationLaw + Clone,
-    {
-        let mut gamma = vec![0.0; self.v_coarse.len()];
-        law.gamma_field(&self.v_coarse, &mut gamma);
-        let [fx, fy] = self.config.coupling.fibre;
-        let fibres = FibreField::uniform(Vec2::new(fx, fy))?;
-        let options = self.config.mechanics.newton_options();
-        let mut mech = QuasiStatic::try_new(self.grid, energy, fibres, options)?;
-        mech.set_activation(&gamma)?;
-        let report = mech.solve()?.clone();
-        Ok(Solved {
-            grid: self.grid,
-            displacement: mech.displacement().to_vec(),
-            stats: mech.jacobian_stats(),
-            report,
-        })
-    }
 }
 
 /// Runs the subcommand.
@@ -103,24 +56,13 @@ pub fn run(args: Args) -> Result<()> {
     let mut config = super::load_config(args.config.as_deref())?;
     config.set_beta(args.beta)?;
     let (electrical, v) = read_potential(&args.potential)?;
-    let spacing = config.mechanics.spacing;
-    let grid = config.mechanics.mechanics_grid(&electrical)?;
-    let mut v_coarse = grid.zeros();
-    Transfer::with_defaults(electrical, spacing)?.restrict(&v, &mut v_coarse)?;
-    let solved = with_mechanics(
-        &config,
-        Solve {
-            config: &config,
-            grid,
-            v_coarse,
-        },
-    )?;
+    let solved = solve_potential(&config, &electrical, &v)?;
     write(&args, &config, &solved)
 }
 
 /// Writes `displacement.npy`, `deformed_grid.png` and `summary.json`, and says so.
-fn write(args: &Args, config: &Config, solved: &Solved) -> Result<()> {
-    let Solved {
+fn write(args: &Args, config: &Config, solved: &MechanicsSolution) -> Result<()> {
+    let MechanicsSolution {
         grid,
         displacement,
         report,

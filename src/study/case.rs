@@ -232,6 +232,32 @@ where
     E: StrainEnergy,
     A: ActivationLaw,
 {
+    run_case_observed_with(build, settings, init, out, restart, events, &mut [])
+        .map(Simulation::into_summary)
+}
+
+/// [`run_case_with`], with the caller's `observers`
+/// called after every interval as in [`Case::run_observed`] (an observer's error stops
+/// the run, leaving the last periodic checkpoint in `out`); returns the finished
+/// simulation, its outputs written.
+///
+/// # Errors
+/// As [`run_case_with`], and the observers' errors.
+pub fn run_case_observed_with<T, M, E, A>(
+    build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
+    settings: &CaseSettings,
+    init: TissueState,
+    out: &Path,
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
+    observers: &mut [&mut dyn Observer],
+) -> Result<Simulation>
+where
+    T: Real,
+    M: IonicModel<T>,
+    E: StrainEnergy,
+    A: ActivationLaw,
+{
     create_dir(out)?;
     let checkpoint = out.join(RUN_CHECKPOINT);
     let mut fresh = |init| Case::new(build()?, init, settings.clone(), true);
@@ -259,11 +285,10 @@ where
         checkpoint: &checkpoint,
         origin: &origin,
     });
-    let mut simulation = case.run(Some(&checkpoint), &mut |done, total| {
-        events(RunEvent::Progress { done, total })
-    })?;
+    let progress = &mut |done, total| events(RunEvent::Progress { done, total });
+    let mut simulation = case.run_observed(Some(&checkpoint), progress, observers)?;
     simulation.write_all(out)?;
-    Ok(simulation.into_summary())
+    Ok(simulation)
 }
 
 /// A coupled case ready to run, with the electrical fields in `T`: a stepper of any

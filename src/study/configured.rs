@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::constitutive::{ActiveStrain, PaperMaterial, StrainEnergy};
-use crate::coupled::CoupledStepper;
+use crate::coupled::{CoupledStepper, Observer};
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::host;
@@ -16,7 +16,9 @@ use crate::real::Real;
 use super::models::{
     coupled_stepper, with_stepper, ActivationChoice, IonicChoice, MaterialChoice, StepperVisitor,
 };
-use super::{run_case_with, Case, CaseSettings, Config, Restart, RunEvent, RunSummary, Simulation};
+use super::{
+    run_case_observed_with, Case, CaseSettings, Config, Restart, RunEvent, RunSummary, Simulation,
+};
 
 /// Memory estimate of one coupled run per electrical node (bytes; mechanics, transfer,
 /// analysis and the maps kept at the `Cmax` peaks included), checked like
@@ -75,13 +77,13 @@ pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
     coupled_stepper(config, model, ActiveStrain::new(passive, volumetric), law)
 }
 
-/// The case of `config` ([`run_case_with`] of its models, [`with_stepper`], and
+/// The case of `config` ([`super::run_case_with`] of its models, [`with_stepper`], and
 /// [`CaseSettings::from_config`]): runs it from `init` and writes its outputs into
 /// `out`, with the complete configuration as `config.toml` ([`RUN_CONFIG`]), resuming
 /// from a checkpoint of the same case there unless `restart` is [`Restart::Fresh`].
 ///
 /// # Errors
-/// Invalid configuration; as [`run_case_with`].
+/// Invalid configuration; as [`super::run_case_with`].
 pub fn run_case(
     config: &Config,
     init: TissueState,
@@ -89,21 +91,47 @@ pub fn run_case(
     restart: Restart,
     events: &mut dyn FnMut(RunEvent<'_>),
 ) -> Result<RunSummary> {
-    struct RunCase<'a> {
+    run_case_observed(config, init, out, restart, events, &mut []).map(Simulation::into_summary)
+}
+
+/// [`run_case`] with the caller's `observers` called after every interval
+/// ([`run_case_observed_with`]); returns the finished simulation, its outputs written.
+///
+/// # Errors
+/// As [`run_case`], and the observers' errors (the run then stops, leaving the last
+/// periodic checkpoint in `out`).
+pub fn run_case_observed(
+    config: &Config,
+    init: TissueState,
+    out: &Path,
+    restart: Restart,
+    events: &mut dyn FnMut(RunEvent<'_>),
+    observers: &mut [&mut dyn Observer],
+) -> Result<Simulation> {
+    struct RunCase<'a, 'o> {
         settings: CaseSettings,
         init: TissueState,
         out: &'a Path,
         restart: Restart,
         events: &'a mut dyn FnMut(RunEvent<'_>),
+        observers: &'a mut [&'o mut dyn Observer],
     }
-    impl StepperVisitor for RunCase<'_> {
-        type Output = RunSummary;
+    impl StepperVisitor for RunCase<'_, '_> {
+        type Output = Simulation;
         fn visit<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw>(
             self,
             build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
-        ) -> Result<RunSummary> {
-            let (settings, out) = (&self.settings, self.out);
-            run_case_with(build, settings, self.init, out, self.restart, self.events)
+        ) -> Result<Simulation> {
+            let (settings, out, restart) = (&self.settings, self.out, self.restart);
+            run_case_observed_with(
+                build,
+                settings,
+                self.init,
+                out,
+                restart,
+                self.events,
+                self.observers,
+            )
         }
     }
     let settings = checked_settings(config)?;
@@ -119,6 +147,7 @@ pub fn run_case(
             out,
             restart,
             events,
+            observers,
         },
     )
 }
@@ -159,20 +188,40 @@ pub fn simulate(
     options: SimulateOptions<'_>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Simulation> {
-    struct Simulate<'a> {
+    simulate_observed(config, init, options, progress, &mut [])
+}
+
+/// [`simulate`] with the caller's `observers` called after every interval, as in
+/// [`Case::run_observed`].
+///
+/// # Errors
+/// As [`simulate`], and the observers' errors (which stop the run).
+pub fn simulate_observed(
+    config: &Config,
+    init: TissueState,
+    options: SimulateOptions<'_>,
+    progress: &mut dyn FnMut(u64, u64),
+    observers: &mut [&mut dyn Observer],
+) -> Result<Simulation> {
+    struct Simulate<'a, 'o> {
         settings: CaseSettings,
         init: TissueState,
         options: SimulateOptions<'a>,
         progress: &'a mut dyn FnMut(u64, u64),
+        observers: &'a mut [&'o mut dyn Observer],
     }
-    impl StepperVisitor for Simulate<'_> {
+    impl StepperVisitor for Simulate<'_, '_> {
         type Output = Simulation;
         fn visit<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw>(
             self,
             build: &mut dyn FnMut() -> Result<CoupledStepper<M, E, A, T>>,
         ) -> Result<Simulation> {
-            Case::new(build()?, self.init, self.settings, self.options.peak_frames)?
-                .run(self.options.checkpoint, self.progress)
+            let (checkpoint, peak_frames) = (self.options.checkpoint, self.options.peak_frames);
+            Case::new(build()?, self.init, self.settings, peak_frames)?.run_observed(
+                checkpoint,
+                self.progress,
+                self.observers,
+            )
         }
     }
     let settings = checked_settings(config)?;
@@ -183,6 +232,7 @@ pub fn simulate(
             init,
             options,
             progress,
+            observers,
         },
     )
 }

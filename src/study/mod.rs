@@ -13,6 +13,8 @@
 //! | `outputs` | the files: pictures, probes, VTK, JSON, state checkpoints |
 //! | `models` | the models chosen in a [`Config`] and the one dispatch to their types: [`with_stepper`], [`with_ionic_model`] |
 //! | `configured` | the case of a [`Config`]: [`run_case`], [`simulate`], the paper's stepper |
+//! | `quasi_static` | the deformation of one potential map: [`solve_potential`] |
+//! | `stepping` | [`SteppedCase`]: the case of a [`Config`] advanced by its caller, interval by interval, checkpointed and restored |
 //!
 //! A case of your own models: build a [`crate::coupled::CoupledStepper`] of them and
 //! hand it to [`run_case_with`] (or [`Case::new`] and [`Case::run`]) with
@@ -25,16 +27,18 @@ mod configured;
 mod models;
 mod outputs;
 mod prerun;
+mod quasi_static;
 mod recorder;
+mod stepping;
 
 pub use case::{
-    run_case_with, Case, CaseSettings, Origin, Restart, RunEvent, RunSummary, Simulation,
-    RUN_CHECKPOINT,
+    run_case_observed_with, run_case_with, Case, CaseSettings, Origin, Restart, RunEvent,
+    RunSummary, Simulation, RUN_CHECKPOINT,
 };
 pub use config::{Config, Coupling, Output, MOVED_KEYS, TABLE_COMMENTS};
 pub use configured::{
-    ensure_run_fits, paper_stepper, paper_stepper_in, run_case, simulate, PaperStepper,
-    SimulateOptions, RUN_BYTES_PER_NODE, RUN_CONFIG,
+    ensure_run_fits, paper_stepper, paper_stepper_in, run_case, run_case_observed, simulate,
+    simulate_observed, PaperStepper, SimulateOptions, RUN_BYTES_PER_NODE, RUN_CONFIG,
 };
 pub use models::{
     coupled_stepper, with_ionic_model, with_mechanics, with_stepper, ActivationChoice, IonicChoice,
@@ -45,4 +49,6 @@ pub use prerun::{
     load_or_run_init, prerun_state, run_init, InitSummary, INIT_BYTES_PER_NODE, INIT_STATE,
     OTHER_CONFIGURATIONS,
 };
+pub use quasi_static::{solve_potential, MechanicsSolution};
 pub use recorder::RunRecorder;
+pub use stepping::SteppedCase;

@@ -220,7 +220,9 @@ impl ActivationChoice {
 }
 
 /// A computation over the coupled stepper of any models, in any precision: what
-/// [`with_stepper`] runs on the configured ones.
+/// [`with_stepper`] runs on the configured ones. The model types are `'static` (they
+/// own their parameters), so that a computation may keep the stepper behind a trait
+/// object ([`super::SteppedCase`]).
 pub trait StepperVisitor {
     /// What the computation returns.
     type Output;
@@ -236,9 +238,9 @@ pub trait StepperVisitor {
     ) -> Result<Self::Output>
     where
         T: Real,
-        M: IonicModel<T>,
-        E: StrainEnergy,
-        A: ActivationLaw;
+        M: IonicModel<T> + 'static,
+        E: StrainEnergy + 'static,
+        A: ActivationLaw + 'static;
 }
 
 /// A computation over any ionic model in any precision: what [`with_ionic_model`] runs
@@ -251,7 +253,7 @@ pub trait IonicVisitor {
     ///
     /// # Errors
     /// The computation's own.
-    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<Self::Output>;
+    fn visit<T: Real, M: IonicModel<T> + Clone + 'static>(self, model: M) -> Result<Self::Output>;
 }
 
 /// Runs `visitor` with the ionic model of `config` (`[ionic]`, and for Aliev–Panfilov
@@ -305,8 +307,8 @@ pub trait MechanicsVisitor {
     /// The computation's own.
     fn visit<E, A>(self, energy: E, law: A) -> Result<Self::Output>
     where
-        E: StrainEnergy + Clone,
-        A: ActivationLaw + Clone;
+        E: StrainEnergy + Clone + 'static,
+        A: ActivationLaw + Clone + 'static;
 }
 
 /// Runs `visitor` with the strain energy of `[material]` and the activation law of
@@ -315,7 +317,7 @@ pub trait MechanicsVisitor {
 /// # Errors
 /// The visitor's errors.
 pub fn with_mechanics<V: MechanicsVisitor>(config: &Config, visitor: V) -> Result<V::Output> {
-    fn with_energy<V: MechanicsVisitor, E: StrainEnergy + Clone>(
+    fn with_energy<V: MechanicsVisitor, E: StrainEnergy + Clone + 'static>(
         config: &Config,
         energy: E,
         visitor: V,
@@ -346,7 +348,7 @@ struct Materials<'a, V> {
 impl<V: StepperVisitor> IonicVisitor for Materials<'_, V> {
     type Output = V::Output;
 
-    fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<V::Output> {
+    fn visit<T: Real, M: IonicModel<T> + Clone + 'static>(self, model: M) -> Result<V::Output> {
         let config = self.config;
         with_mechanics(
             config,
@@ -368,13 +370,15 @@ struct Build<'a, T, M, V> {
     precision: std::marker::PhantomData<T>,
 }
 
-impl<T: Real, M: IonicModel<T> + Clone, V: StepperVisitor> MechanicsVisitor for Build<'_, T, M, V> {
+impl<T: Real, M: IonicModel<T> + Clone + 'static, V: StepperVisitor> MechanicsVisitor
+    for Build<'_, T, M, V>
+{
     type Output = V::Output;
 
     fn visit<E, A>(self, energy: E, law: A) -> Result<V::Output>
     where
-        E: StrainEnergy + Clone,
-        A: ActivationLaw + Clone,
+        E: StrainEnergy + Clone + 'static,
+        A: ActivationLaw + Clone + 'static,
     {
         let (config, model) = (self.config, self.model);
         self.visitor
