@@ -19,8 +19,8 @@ use super::{ensure_run_fits, CaseSettings, Config, RunRecorder};
 /// The coupled case of a [`Config`], of whatever models it chooses, behind one
 /// type-erased handle, advanced by the caller some mechanics intervals at a time, with
 /// its fields readable in between and its state and recording checkpointed to and
-/// restored from a file. `Send`, so that it can be stepped on another thread than the
-/// one that built it.
+/// restored from a file. `Send` and `Sync`, so that it can be stepped on another thread
+/// than the one that built it, and held by objects shared between threads.
 ///
 /// It records exactly what [`super::Case`] records (a [`RunRecorder`] fed after every
 /// interval), through the same [`CoupledStepper::run`], so its `Cmax` series and states
@@ -28,7 +28,7 @@ use super::{ensure_run_fits, CaseSettings, Config, RunRecorder};
 /// intervals are split into calls; unlike a run it has no end (`[coupling] t_end` only
 /// sizes the recording) and does not stop when the activity dies out.
 pub struct SteppedCase {
-    inner: Box<dyn Steppable + Send>,
+    inner: Box<dyn Steppable + Send + Sync>,
 }
 
 impl std::fmt::Debug for SteppedCase {
@@ -164,7 +164,7 @@ struct Build {
 }
 
 impl StepperVisitor for Build {
-    type Output = Box<dyn Steppable + Send>;
+    type Output = Box<dyn Steppable + Send + Sync>;
 
     fn visit<T, M, E, A>(
         self,
