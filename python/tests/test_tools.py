@@ -1,0 +1,85 @@
+"""`cardiomech.cell`, `mech` and `sweep` against the CLI commands of the same names."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cardiomech
+from conftest import SMALL
+
+
+def test_cell_is_the_cli_cell(cli: Path, tmp_path: Path) -> None:
+    args = ["--v0", "0.4", "--gs", "0.5", "--ic", "1.1", "--t-end", "50"]
+    subprocess.run([str(cli), "cell", *args, "--out", str(tmp_path / "cell.csv")], check=True, capture_output=True)
+    rows = np.loadtxt(tmp_path / "cell.csv", delimiter=",", skiprows=1)
+    trace = cardiomech.cell(v0=0.4, gs=0.5, ic=1.1, t_end=50.0)
+    assert np.array_equal(trace["t"], rows[:, 0])
+    assert np.array_equal(trace["v"], rows[:, 1])
+    assert np.array_equal(trace["w"], rows[:, 2])
+    assert trace["peak"] == trace["v"].max() and trace["apd90"] is not None
+    with pytest.raises(cardiomech.ParameterError, match="scheme"):
+        cardiomech.cell(scheme="rk4")
+    with pytest.raises(cardiomech.ParameterError, match="t_end"):
+        cardiomech.cell(t_end=-1.0)
+
+
+def test_mech_is_the_cli_mech(cli: Path, tmp_path: Path) -> None:
+    y, x = np.mgrid[0:40, 0:40]
+    v = 0.5 + 0.5 * np.sin(2 * np.pi * x / 40) * np.cos(2 * np.pi * y / 40)
+    np.save(tmp_path / "v.npy", v)
+    subprocess.run(
+        [str(cli), "mech", "--potential", str(tmp_path / "v.npy"), "--beta", "0.2", "--out", str(tmp_path)],
+        check=True,
+        capture_output=True,
+    )
+    solved = cardiomech.mech(v, 0.2)
+    assert np.array_equal(solved["displacement"], np.load(tmp_path / "displacement.npy"))
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ["max_abs_j_minus_1", "mean_abs_j_minus_1", "min_j", "newton_iterations"]:
+        assert solved[key] == summary[key], key
+    with pytest.raises(cardiomech.ParameterError, match="shape"):
+        cardiomech.mech(v[0], 0.2)
+    with pytest.raises(cardiomech.ParameterError, match="beta"):
+        cardiomech.mech(v, -0.1)
+    v[3, 3] = np.inf
+    with pytest.raises(cardiomech.ParameterError, match="non-finite"):
+        cardiomech.mech(v, 0.2)
+
+
+def test_sweep_records_are_the_cli_sweep(cli: Path, tmp_path: Path, init_dir: Path) -> None:
+    common = ["--config", str(SMALL), "--t-end", "20", "--init", str(init_dir), "--jobs", "2"]
+    subprocess.run(
+        [str(cli), "sweep", "--beta", "0.1:0.2:0.1", "--gs", "0.3", "--out", str(tmp_path / "cli"), *common],
+        check=True,
+        capture_output=True,
+    )
+    calls: list[tuple[int, int]] = []
+    records = cardiomech.sweep(
+        (0.1, 0.2, 0.1),
+        0.3,
+        out=tmp_path / "py",
+        config=cardiomech.Config.from_toml(SMALL),
+        t_end=20.0,
+        init=init_dir,
+        jobs=2,
+        progress=lambda done, total: calls.append((done, total)),
+    )
+    with open(tmp_path / "cli" / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(records) == len(rows) == 2
+    for record, row in zip(records, rows):
+        assert (record["beta"], record["gs"]) == (float(row["beta"]), float(row["gs"]))
+        assert record["classification"] == row["classification"]
+        assert record["cycles"] == int(row["cycles"])
+        assert record["max_abs_j_minus_1"] == float(row["max_abs_j_minus_1"])
+    assert calls and calls[-1] == (40, 40)
+    again = cardiomech.sweep("0.1:0.2:0.1", 0.3, out=tmp_path / "py", config=cardiomech.Config.from_toml(SMALL), t_end=20.0, init=init_dir)
+    assert again == records
+    with pytest.raises(cardiomech.ParameterError, match="beta"):
+        cardiomech.sweep("0.2:0.1:x", 0.3, out=tmp_path / "bad")
