@@ -28,8 +28,12 @@ def numpy_peak(reference: Array, frame: Array, mean_removed: bool) -> tuple[floa
     c /= np.linalg.norm(r) * np.linalg.norm(f)
     sy, sx = np.unravel_index(int(np.argmax(c)), c.shape)
     ny, nx = c.shape
-    wrap = lambda s, n: int(s - n if s > n // 2 else s)  # noqa: E731
-    return float(c.max()), wrap(sx, nx), wrap(sy, ny)
+    return float(c.max()), wrap(int(sx), nx), wrap(int(sy), ny)
+
+
+def wrap(s: int, n: int) -> int:
+    """A shift index in `[0, n)` wrapped to `(-n/2, n/2]`."""
+    return s - n if s > n // 2 else s
 
 
 def stack(count: int = 30, ny: int = 24, nx: int = 32, seed: int = 7) -> Array:

@@ -59,7 +59,7 @@ def test_unknown_and_mistyped_keys_are_refused_with_their_name() -> None:
     with pytest.raises(cardiomech.ConfigError, match=r"\[coupling\] t_end"):
         config.coupling.t_end = "long"
     with pytest.raises(cardiomech.ConfigError, match=r"\[coupling\] is a table"):
-        config.coupling = 3.0
+        config.coupling = 3.0  # type: ignore[assignment]
     with pytest.raises(AttributeError, match=r"no \[electrics.grid\] nz"):
         _ = config.electrics.grid.nz
     with pytest.raises(cardiomech.ConfigError, match="moved to"):
