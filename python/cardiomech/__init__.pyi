@@ -1,6 +1,7 @@
 """Type stubs of cardiomech (the native module `cardiomech._native`, re-exported)."""
 
 from os import PathLike
+from pathlib import Path
 from typing import Any, Callable, Optional, Union
 
 import numpy as np
@@ -124,7 +125,7 @@ class RunResult:
     @property
     def t(self) -> float: ...
     @property
-    def out(self) -> Optional[str]: ...
+    def out(self) -> Optional[Path]: ...
     @property
     def origin(self) -> str: ...
 
