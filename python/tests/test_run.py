@@ -207,3 +207,21 @@ def test_bad_input_raises_named_errors(
     with pytest.raises(ValueError, match="progress"):
         sim.advance(2.0, progress=lambda done, total: (_ for _ in ()).throw(ValueError("progress")))
     assert sim.intervals == 1
+
+
+def test_other_models_through_the_config_are_the_cli_ones(
+    cli: Path, small: cardiomech.Config, tmp_path: Path
+) -> None:
+    config = small.copy()
+    config.ionic = {"model": "mitchell-schaeffer"}
+    config.material = {"kind": "holzapfel-ogden"}
+    config.activation = {"kind": "saturating", "beta": 0.2, "gamma_max": 0.25}
+    config.electrics.scheme = "explicit-euler"
+    config.coupling.t_end = 20.0
+    (tmp_path / "models.toml").write_text(config.to_toml())
+    args = ["--config", str(tmp_path / "models.toml"), "--init", str(tmp_path / "init")]
+    subprocess.run([str(cli), "run", "--out", str(tmp_path / "cli"), *args], check=True, capture_output=True)
+    result = cardiomech.run(config, out=tmp_path / "py", init=tmp_path / "init")
+    assert (tmp_path / "py" / "cmax.csv").read_bytes() == (tmp_path / "cli" / "cmax.csv").read_bytes()
+    assert "kernel" not in result.summary and result.summary["intervals"] == 20
+    assert read(tmp_path / "cli" / "checkpoint.chk")[0]["model"] == "mitchell-schaeffer"
