@@ -140,6 +140,18 @@ def test_checkpoint_restore_is_bitwise(
 def test_sigint_stops_between_intervals(small: cardiomech.Config, init_dir: Path) -> None:
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signals reach the main thread only")
+    # Python's own handler, as in an interactive session (a background job starts with
+    # SIGINT ignored, and Python leaves it so)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        interrupted_then_continued(small, init_dir)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def interrupted_then_continued(small: cardiomech.Config, init_dir: Path) -> None:
+    """SIGINT during `advance` raises KeyboardInterrupt after the interval under way;
+    advancing the rest gives the uninterrupted state."""
     sim = cardiomech.Simulation(small, init=init_dir)
     calls: list[int] = []
 
