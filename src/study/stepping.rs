@@ -3,18 +3,17 @@
 use std::path::Path;
 
 use crate::constitutive::StrainEnergy;
-use crate::coupled::{CoupledState, CoupledStepper, Observer, Timings};
+use crate::coupled::{CoupledState, CoupledStepper, Observer};
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::io::{self, Checkpoint, Metadata};
 use crate::ionic::IonicModel;
 use crate::kinematics::ActivationLaw;
 use crate::real::Real;
 use crate::transfer::Deformation;
 
 use super::models::{with_stepper, StepperVisitor};
-use super::{ensure_run_fits, CaseSettings, Config, RunRecorder};
+use super::{ensure_run_fits, Case, CaseSettings, Config, RunRecorder};
 
 /// The coupled case of a [`Config`], of whatever models it chooses, behind one
 /// type-erased handle, advanced by the caller some mechanics intervals at a time, with
@@ -22,11 +21,14 @@ use super::{ensure_run_fits, CaseSettings, Config, RunRecorder};
 /// restored from a file. `Send` and `Sync`, so that it can be stepped on another thread
 /// than the one that built it, and held by objects shared between threads.
 ///
-/// It records exactly what [`super::Case`] records (a [`RunRecorder`] fed after every
-/// interval), through the same [`CoupledStepper::run`], so its `Cmax` series and states
-/// are bitwise those of `cardiomech run` of the same configuration, however the
-/// intervals are split into calls; unlike a run it has no end (`[coupling] t_end` only
-/// sizes the recording) and does not stop when the activity dies out.
+/// It is a [`Case`] of the configured models ([`Case::advance`],
+/// [`Case::write_checkpoint`], [`Case::resume`]): it records what a run records (the
+/// [`RunRecorder`] and the measurements, fed after every interval) through the same
+/// [`CoupledStepper::run`], so its `Cmax` series and states are bitwise those of
+/// `cardiomech run` of the same configuration, however the intervals are split into
+/// calls; unlike a run it may go past `[coupling] t_end` (which sizes the recording)
+/// and does not stop when the activity dies out. A checkpoint it wrote past `t_end` is
+/// not restored (as a run's would not be).
 pub struct SteppedCase {
     inner: Box<dyn Steppable + Send + Sync>,
 }
@@ -138,7 +140,7 @@ struct Parts<'a> {
     mechanics_dt: f64,
 }
 
-/// What [`SteppedCase`] does with its concrete models.
+/// What [`SteppedCase`] does with its concrete models: a [`Case`] of them.
 trait Steppable {
     fn advance(&mut self, intervals: u64, observers: &mut [&mut dyn Observer]) -> Result<()>;
     fn parts(&self) -> Parts<'_>;
@@ -146,18 +148,7 @@ trait Steppable {
     fn restore(&mut self, path: &Path) -> Result<()>;
 }
 
-/// A case of concrete models: the stepper, its state, the recorder, and what its
-/// checkpoints are identified by.
-struct Stepped<M, E, A, T: Real> {
-    stepper: CoupledStepper<M, E, A, T>,
-    state: CoupledState,
-    recorder: RunRecorder,
-    meta: Metadata,
-    /// Time spent before a restore.
-    earlier: Timings,
-}
-
-/// Builds the [`Stepped`] case of the configured models, boxed.
+/// Builds the [`Case`] of the configured models, boxed.
 struct Build {
     settings: CaseSettings,
     init: TissueState,
@@ -176,59 +167,16 @@ impl StepperVisitor for Build {
         E: StrainEnergy + 'static,
         A: ActivationLaw + 'static,
     {
-        let stepper = build()?;
-        let (settings, init) = (self.settings, self.init);
-        let (nodes, n_states) = (stepper.grid().len(), stepper.ionic().n_states());
-        crate::error::ensure_counts([
-            ("the initial condition's v", nodes, init.v().len()),
-            (
-                "the initial condition's ionic states",
-                nodes * n_states,
-                init.states().len(),
-            ),
-        ])?;
-        let meta = checkpoint_metadata(stepper.ionic().name(), stepper.grid(), &settings, &init);
-        let mut init = init;
-        init.set_t(0.0);
-        let state = stepper.state_from(init);
-        let intervals = settings.intervals(stepper.stepping().mechanics_dt());
-        let recorder = RunRecorder::new(
-            stepper.grid(),
-            state.tissue.v(),
-            &settings,
-            intervals,
+        Ok(Box::new(Case::new(
+            build()?,
+            self.init,
+            self.settings,
             false,
-        )?;
-        Ok(Box::new(Stepped {
-            stepper,
-            state,
-            recorder,
-            meta,
-            earlier: Timings::default(),
-        }))
+        )?))
     }
 }
 
-/// The metadata of the checkpoints of a case of the ionic model `model` on `grid` from
-/// `init` (time and step are set by the state): the case's identity as `config` and
-/// the fingerprints of the initial condition as `extra`, as `cardiomech run` writes them
-/// (`docs/outputs.md`).
-fn checkpoint_metadata(
-    model: &str,
-    grid: &Grid,
-    settings: &CaseSettings,
-    init: &TissueState,
-) -> Metadata {
-    let fingerprint = |values: &[f64]| format!("{:016x}", io::checkpoint::fingerprint(values));
-    Metadata::new(model, *grid, 0.0, 0)
-        .with_config(settings.identity.clone())
-        .with_extra(serde_json::json!({ "initial_condition": {
-            "v": fingerprint(init.v()),
-            "states": fingerprint(init.states()),
-        }}))
-}
-
-impl<T, M, E, A> Steppable for Stepped<M, E, A, T>
+impl<T, M, E, A> Steppable for Case<M, E, A, T>
 where
     T: Real,
     M: IonicModel<T>,
@@ -236,76 +184,27 @@ where
     A: ActivationLaw,
 {
     fn advance(&mut self, intervals: u64, observers: &mut [&mut dyn Observer]) -> Result<()> {
-        let target = self.state.intervals.saturating_add(intervals);
-        let mut all: Vec<&mut dyn Observer> = vec![&mut self.recorder];
-        for observer in observers.iter_mut() {
-            all.push(&mut **observer);
-        }
-        self.stepper.run(&mut self.state, target, &mut all)?;
-        Ok(())
+        Case::advance(self, intervals, observers).map(drop)
     }
 
     fn parts(&self) -> Parts<'_> {
+        let stepper = self.stepper();
         Parts {
-            state: &self.state,
-            deformation: self.stepper.deformation(),
-            recorder: &self.recorder,
-            grid: self.stepper.grid(),
-            mechanics_grid: self.stepper.mechanics_grid(),
-            mechanics_dt: self.stepper.stepping().mechanics_dt(),
+            state: self.state(),
+            deformation: stepper.deformation(),
+            recorder: self.recorder(),
+            grid: stepper.grid(),
+            mechanics_grid: stepper.mechanics_grid(),
+            mechanics_dt: stepper.stepping().mechanics_dt(),
         }
     }
 
     fn write_checkpoint(&self, path: &Path) -> Result<()> {
-        let mut timings = self.earlier;
-        timings += *self.stepper.timings();
-        self.recorder
-            .save(self.state.to_checkpoint(self.meta.clone()), &timings)
-            .write(path)
+        Case::write_checkpoint(self, path)
     }
 
     fn restore(&mut self, path: &Path) -> Result<()> {
-        let chk = Checkpoint::read(path)?;
-        ensure_same_case(&chk, &self.meta, path)?;
-        let state = CoupledState::from_checkpoint(
-            &chk,
-            self.stepper.grid(),
-            self.stepper.mechanics_grid(),
-            self.stepper.ionic(),
-        )?;
-        self.stepper.resume(&state)?;
-        match self.recorder.restore(&chk, path, &state) {
-            Ok(earlier) => {
-                self.earlier = earlier;
-                self.state = state;
-                Ok(())
-            }
-            Err(e) => {
-                // back to the deformation of the state kept
-                self.stepper.resume(&self.state)?;
-                Err(e)
-            }
-        }
+        self.resume(path)
+            .map_err(|reason| Error::format(path, reason))
     }
-}
-
-/// Checks that the checkpoint `chk` (read from `path`) was written by the case whose
-/// checkpoints carry `expected`: same configuration, initial condition and ionic model.
-///
-/// # Errors
-/// [`Error::Format`] saying which differs.
-fn ensure_same_case(chk: &Checkpoint, expected: &Metadata, path: &Path) -> Result<()> {
-    let reason = if chk.meta.config != expected.config {
-        "it was written for another configuration".to_string()
-    } else if chk.meta.extra != expected.extra {
-        "it was written from another initial condition".to_string()
-    } else if chk.meta.model != expected.model {
-        format!(
-            "it was written for the ionic model {}, not {}",
-            chk.meta.model, expected.model
-        )
-    } else {
-        return Ok(());
-    };
-    Err(Error::format(path, reason))
 }
