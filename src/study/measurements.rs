@@ -165,7 +165,7 @@ impl Measurements {
     /// As the measurements' `track` and `record`.
     pub fn start(&mut self, tissue: &TissueState) -> Result<()> {
         if let Some(tips) = &mut self.tips {
-            let w = tissue.state_field(tips.recovery);
+            let w = recovery_field(tissue, tips.recovery);
             tips.tracker.track(tissue.t(), tissue.v(), &w, None)?;
         }
         if let Some(e) = &mut self.ecg {
@@ -314,7 +314,7 @@ impl Observer for Measurements {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         let tissue = &sample.state.tissue;
         if let Some(tips) = &mut self.tips {
-            let w = tissue.state_field(tips.recovery);
+            let w = recovery_field(tissue, tips.recovery);
             let (coarse, u) = (sample.mechanics_grid, &sample.state.displacement);
             let deform = |p: [f64; 2]| {
                 let at = |c: usize| coarse.bilinear(p, |k| u[2 * k + c]);
@@ -342,6 +342,16 @@ impl Observer for Measurements {
             }
         }
         Ok(())
+    }
+}
+
+/// The ionic state `index` of every node: the states themselves for a one-state model
+/// (no copy on the hot path), gathered otherwise.
+fn recovery_field(tissue: &TissueState, index: usize) -> std::borrow::Cow<'_, [f64]> {
+    if tissue.n_states() == 1 {
+        std::borrow::Cow::Borrowed(tissue.states())
+    } else {
+        std::borrow::Cow::Owned(tissue.state_field(index))
     }
 }
 
