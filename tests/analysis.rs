@@ -504,9 +504,10 @@ fn extinct_for_measures_the_trailing_extinct_stretch_as_the_indicators_define_it
 }
 
 #[test]
-fn too_few_cycles_is_aperiodic_and_undefined_indicators_are_none() {
-    let c = series_from_peaks(100, &[40], &[0.9], 0.4);
-    let ind = indicators(&c, &[1.0; 100]);
+fn too_few_cycles_over_the_vanishing_window_is_aperiodic_and_undefined_indicators_are_none() {
+    let len = Thresholds::default().vanish_window;
+    let c = series_from_peaks(len, &[40], &[0.9], 0.4);
+    let ind = indicators(&c, &vec![1.0; len]);
     assert_eq!(ind.cycles, 1);
     assert_eq!(
         (ind.trend, ind.mean_period, ind.period_std),
@@ -516,4 +517,59 @@ fn too_few_cycles_is_aperiodic_and_undefined_indicators_are_none() {
     let json = serde_json::to_value(&ind).unwrap();
     assert!(json["trend"].is_null() && json["vanish_time"].is_null());
     assert_eq!(json["classification"], "unstable-aperiodic");
+}
+
+/// Evenly spaced peaks of height `0.9` over a floor of `0.4`, `count` of them in `len`
+/// samples (`len >= 2`).
+fn evenly_peaked(len: usize, count: usize) -> Vec<f64> {
+    let spacing = len / (count + 1);
+    let peaks: Vec<usize> = (1..=count).map(|k| k * spacing).collect();
+    series_from_peaks(len, &peaks, &vec![0.9; count], 0.4)
+}
+
+#[test]
+fn a_series_too_short_for_the_window_and_the_cycles_is_insufficient_data() {
+    let th = Thresholds::default();
+    let window = th.vanish_window;
+    for len in [2, 3, 10, 100, window - 1] {
+        for count in 0..th.min_cycles {
+            if count > 0 && len / (count + 1) < 2 {
+                continue; // no room for that many strict maxima
+            }
+            let c = evenly_peaked(len, count);
+            let ind = indicators(&c, &vec![1.0; len]);
+            assert_eq!(ind.cycles, count, "len {len}");
+            assert_eq!(
+                ind.classification,
+                Classification::InsufficientData,
+                "len {len}, {count} peaks"
+            );
+        }
+    }
+    // the same shortage of cycles over the whole window is evidence: aperiodic
+    for count in 0..th.min_cycles {
+        let c = evenly_peaked(window, count);
+        let ind = indicators(&c, &vec![1.0; window]);
+        assert_eq!(ind.classification, UNSTABLE_APERIODIC, "{count} peaks");
+    }
+    // a short series that counts enough cycles, or that extinguishes, is classified
+    let c = evenly_peaked(100, th.min_cycles + 2);
+    assert_eq!(
+        indicators(&c, &[1.0; 100]).classification,
+        Classification::Stable
+    );
+    let mut amplitude = vec![1.0; 100];
+    amplitude[60..].fill(0.0);
+    assert_eq!(
+        indicators(&evenly_peaked(100, 1), &amplitude).classification,
+        Classification::Vanishing
+    );
+    assert_eq!(
+        Classification::InsufficientData.label(),
+        "insufficient-data"
+    );
+    assert_eq!(
+        "insufficient-data".parse::<Classification>().unwrap(),
+        Classification::InsufficientData
+    );
 }

@@ -3,6 +3,8 @@
 //! line changed them, with the key's name.
 #![cfg(feature = "cli")]
 
+mod common;
+
 use std::process::Command;
 
 use cardiomech::study::Config;
@@ -104,6 +106,32 @@ fn runs_and_sweeps_of_no_interval_are_refused() {
         !dir.path().join("init").exists(),
         "refused before the pre-run"
     );
+}
+
+/// A run too short to classify (fewer samples than the vanishing window and fewer peaks
+/// than a periodic class needs) is not called aperiodic from nothing: its class is
+/// `insufficient-data`, in `summary.json` and on the run line.
+#[test]
+fn runs_too_short_to_classify_say_insufficient_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    std::fs::write(p("small.toml"), common::small_config().to_toml()).unwrap();
+    let (config, init) = (p("small.toml"), p("init"));
+    for t_end in ["1", "3", "30"] {
+        let out = p(&format!("out{t_end}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_cardiomech"))
+            .args(["run", "--config", &config, "--init", &init, "--out", &out])
+            .args(["--beta", "0", "--gs", "0", "--t-end", t_end])
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(stdout.contains(": insufficient-data ("), "{stdout}");
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(format!("{out}/summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["classification"], "insufficient-data", "{t_end}");
+        assert!(summary["cycles"].as_u64().unwrap() < 5, "{t_end}");
+    }
 }
 
 /// A grid table without `origin` centres the domain (the refined configurations of

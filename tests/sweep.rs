@@ -75,7 +75,10 @@ fn bad_ranges_are_typed_errors() {
         "-4e-14",
     ] {
         match text.parse::<ParamRange>() {
-            Err(Error::InvalidSpec { what: "range", .. }) => {}
+            Err(e @ Error::InvalidSpec { what: "range", .. }) => {
+                // extreme numbers print short, never as a dozen zeros
+                assert!(!e.to_string().contains("0.00000"), "`{text}`: {e}");
+            }
             other => panic!("`{text}`: expected a range error, got {other:?}"),
         }
     }
@@ -286,6 +289,17 @@ fn the_reference_sweep_writes_its_files() {
         );
     }
     assert!(0.0 < j_of(0.1) && j_of(0.1) < j_of(0.2) && j_of(0.2) < j_of(0.3));
+    // 40 samples hold at most two turns of the spiral (period about 34 in this grid's
+    // units) and are shorter than the vanishing window: no point is classified from
+    // that little, each is vanishing or insufficient data, and the table says so
+    for row in &lines[1..] {
+        let class = row.split(',').nth(2).unwrap();
+        assert!(["insufficient-data", "vanishing"].contains(&class), "{row}");
+    }
+    let finished = Sweep::open(&r.dir).unwrap().finished().unwrap();
+    let results: Vec<_> = finished.iter().map(|(p, rec)| (*p, &rec.summary)).collect();
+    let table = sweep::report::classification_table(&small_plan(), &results);
+    assert!(table.contains("? insufficient data"), "{table}");
     // a rerun reuses everything and computes nothing
     let report = run(&r.dir, &r.init, options(2, 2, None), &|_| {});
     assert_eq!((report.computed, report.reused), (0, 9));

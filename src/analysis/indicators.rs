@@ -49,7 +49,12 @@
 //! - **unstable, new periodic wave**: not stable, `n >= min_cycles` and
 //!   `cv_late <= max_period_cv`: the last half is periodic, but its period differs from
 //!   the early one or its peaks dropped (Fig. 4);
-//! - **unstable, aperiodic**: everything else (too few cycles, irregular intervals; Fig. 5).
+//! - **insufficient data**: not vanished, fewer than `min_cycles` peaks and a series
+//!   shorter than the vanishing window: too short both to see the potential extinguish
+//!   within the window and to count the cycles a periodic class needs, so the few peaks
+//!   it holds say nothing about (a)periodicity (e.g. `run --t-end 3`);
+//! - **unstable, aperiodic**: everything else (too few cycles over at least the
+//!   vanishing window, irregular intervals; Fig. 5).
 
 use serde::{Deserialize, Serialize};
 
@@ -125,7 +130,7 @@ pub enum UnstableKind {
 /// The paper's classification of a spiral (§5).
 ///
 /// Serialised as its [label](Classification::label): `stable`,
-/// `unstable-new-periodic-wave`, `unstable-aperiodic`, `vanishing`.
+/// `unstable-new-periodic-wave`, `unstable-aperiodic`, `vanishing`, `insufficient-data`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(into = "String", try_from = "String")]
 pub enum Classification {
@@ -138,10 +143,14 @@ pub enum Classification {
     },
     /// The potential extinguished within the vanishing window.
     Vanishing,
+    /// The series is too short to classify: it did not extinguish, holds fewer than
+    /// [`Thresholds::min_cycles`] peaks and is shorter than
+    /// [`Thresholds::vanish_window`] samples (see the [module docs](self)).
+    InsufficientData,
 }
 
 impl Classification {
-    const LABELS: [(&'static str, Classification); 4] = [
+    const LABELS: [(&'static str, Classification); 5] = [
         ("stable", Classification::Stable),
         (
             "unstable-new-periodic-wave",
@@ -156,6 +165,7 @@ impl Classification {
             },
         ),
         ("vanishing", Classification::Vanishing),
+        ("insufficient-data", Classification::InsufficientData),
     ];
 
     /// The name used in `summary.json` and `sweep.csv`.
@@ -250,7 +260,7 @@ impl Indicators {
             .collect();
         let vanish_index = extinction(relative_amplitude, thresholds.vanish_amplitude);
         let shape = PeakShape::of(&peaks);
-        let classification = classify(&shape, vanish_index, thresholds);
+        let classification = classify(&shape, times.len(), vanish_index, thresholds);
         Ok(Self {
             trend: least_squares_slope(&peaks),
             mean_period: mean(&shape.intervals),
@@ -302,12 +312,20 @@ impl PeakShape {
     }
 }
 
-fn classify(shape: &PeakShape, vanish_index: Option<usize>, th: &Thresholds) -> Classification {
+fn classify(
+    shape: &PeakShape,
+    samples: usize,
+    vanish_index: Option<usize>,
+    th: &Thresholds,
+) -> Classification {
     if vanish_index.is_some_and(|k| k < th.vanish_window) {
         return Classification::Vanishing;
     }
-    let within = |cv: Option<f64>| cv.is_some_and(|cv| cv <= th.max_period_cv);
     let enough = shape.cycles >= th.min_cycles;
+    if !enough && samples < th.vanish_window {
+        return Classification::InsufficientData;
+    }
+    let within = |cv: Option<f64>| cv.is_some_and(|cv| cv <= th.max_period_cv);
     let high = shape.peak_ratio.is_some_and(|r| r >= th.min_peak_ratio);
     if enough && within(shape.period_cv) && high {
         Classification::Stable

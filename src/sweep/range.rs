@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Short};
 use crate::io::Axis;
 
 /// Most values a [`ParamRange`] may hold (a guard against a mistyped step).
@@ -51,7 +51,7 @@ impl ParamRange {
     /// `stop - start` is not a whole number of steps, the range would hold more than
     /// [`MAX_RANGE_LEN`] values, or two of its values round to the same 12 decimals.
     pub fn try_new(start: f64, stop: f64, step: f64) -> Result<Self> {
-        let text = format!("{start}:{stop}:{step}");
+        let text = format!("{}:{}:{}", Short(start), Short(stop), Short(step));
         let bad = |reason: String| Error::InvalidSpec {
             what: "range",
             text: text.clone(),
@@ -102,7 +102,7 @@ impl ParamRange {
         if !value.is_finite() {
             return Err(Error::InvalidSpec {
                 what: "range",
-                text: value.to_string(),
+                text: Short(value).to_string(),
                 reason: "the value must be finite".into(),
             });
         }
@@ -110,7 +110,7 @@ impl ParamRange {
         if value != 0.0 && round_to(value, decimals) == 0.0 {
             return Err(Error::InvalidSpec {
                 what: "range",
-                text: value.to_string(),
+                text: Short(value).to_string(),
                 reason: format!("a nonzero value below 1e-{MAX_DECIMALS} rounds to 0 (a range keeps {MAX_DECIMALS} decimals)"),
             });
         }

@@ -132,12 +132,14 @@ fn write_indicator(
     io::heat_map(dir.join(map.file), &plan.lattice(), &values, &style)
 }
 
-/// Class index of a classification in [`stability_categories`].
-fn class_index(c: Classification) -> usize {
+/// Class index of a classification in [`stability_categories`]; a run too short to
+/// classify has none and is drawn blank, as "no data".
+fn class_index(c: Classification) -> Option<usize> {
     match c {
-        Classification::Stable => 0,
-        Classification::Unstable { .. } => 1,
-        Classification::Vanishing => 2,
+        Classification::Stable => Some(0),
+        Classification::Unstable { .. } => Some(1),
+        Classification::Vanishing => Some(2),
+        Classification::InsufficientData => None,
     }
 }
 
@@ -145,7 +147,7 @@ fn write_classification(dir: &Path, plan: &SweepPlan, results: &Results) -> Resu
     let mut classes = vec![None; plan.len()];
     for (point, summary) in results {
         classes[plan.lattice_index(point)] =
-            Some(class_index(summary.analysis.indicators.classification));
+            class_index(summary.analysis.indicators.classification);
     }
     io::category_map(
         dir.join(CLASSIFICATION_PNG),
@@ -171,12 +173,14 @@ fn letter(c: Classification) -> char {
             subcase: UnstableKind::Aperiodic,
         } => 'A',
         Classification::Vanishing => 'V',
+        Classification::InsufficientData => '?',
     }
 }
 
 /// The classification of every point as text, laid out like the map: one row per `Gs`
 /// (largest on top), one column per `beta`; `S` stable, `N` unstable with a new
-/// periodic wave, `A` unstable aperiodic, `V` vanishing, `.` not computed.
+/// periodic wave, `A` unstable aperiodic, `V` vanishing, `?` insufficient data (named in the
+/// legend only where it occurs), `.` not computed.
 pub fn classification_table(plan: &SweepPlan, results: &Results) -> String {
     let (nb, ng) = (plan.beta.len(), plan.gs.len());
     let mut cells = vec!['.'; nb * ng];
@@ -209,6 +213,13 @@ pub fn classification_table(plan: &SweepPlan, results: &Results) -> String {
     for b in &betas {
         out.push_str(&format!(" {b:>width$}"));
     }
-    out.push_str("\n(S stable, N new periodic wave, A aperiodic, V vanishing, . not computed)\n");
+    let short = if cells.contains(&'?') {
+        ", ? insufficient data"
+    } else {
+        ""
+    };
+    out.push_str(&format!(
+        "\n(S stable, N new periodic wave, A aperiodic, V vanishing{short}, . not computed)\n"
+    ));
     out
 }
