@@ -177,6 +177,16 @@ pub enum Error {
         /// `"process N"`, or `"another process"` if its id is unknown.
         holder: String,
     },
+    /// An observer asked the run to stop now (its caller was interrupted, e.g. Ctrl-C
+    /// in Python). The interval under way is complete and, where the run writes
+    /// checkpoints, checkpointed: a rerun resumes from it.
+    #[error("interrupted after mechanics interval {interval}: {reason}")]
+    Interrupted {
+        /// The last interval completed.
+        interval: u64,
+        /// Who asked.
+        reason: String,
+    },
     /// A file is not in the expected format (wrong magic, version, truncated, ...).
     #[error("{path}: {reason}")]
     Format {

@@ -517,3 +517,85 @@ fn a_checkpoint_of_one_kernel_is_not_resumed_with_the_other() {
         stderr(&again)
     );
 }
+
+/// Stops the run at interval `at` with `error` (an [`Error::Interrupted`], as the Python
+/// bindings' Ctrl-C watch does, or any other error).
+struct StopAt {
+    at: u64,
+    interrupt: bool,
+}
+
+impl cardiomech::coupled::Observer for StopAt {
+    fn observe(&mut self, sample: &cardiomech::coupled::Sample<'_>) -> cardiomech::Result<()> {
+        let interval = sample.state.intervals;
+        match (interval == self.at, self.interrupt) {
+            (false, _) => Ok(()),
+            (true, true) => Err(cardiomech::Error::Interrupted {
+                interval,
+                reason: "test".into(),
+            }),
+            (true, false) => Err(cardiomech::Error::Config("test failure".into())),
+        }
+    }
+}
+
+/// An interrupted run (an observer's [`Error::Interrupted`]) is checkpointed at the
+/// interval it stopped at, not only at the last periodic checkpoint, and its rerun
+/// resumes from there to the files of an uninterrupted run; any other observer error
+/// leaves the last periodic checkpoint, as before.
+#[test]
+fn an_interrupted_run_is_checkpointed_where_it_stopped_and_resumes_to_the_same_files() {
+    let dir = fresh_dir("interrupted");
+    let mut config = small_config();
+    config.coupling.t_end = 40.0;
+    let (reference, stopped) = (dir.join("reference"), dir.join("stopped"));
+    let init = &init_dir().1;
+    let run = |out: &Path, observers: &mut [&mut dyn cardiomech::coupled::Observer]| {
+        let mut origin = None;
+        let result = study::run_case_observed(
+            &config,
+            init.clone(),
+            out,
+            Restart::Resume,
+            &mut |event| {
+                if let RunEvent::Started { origin: o, .. } = event {
+                    origin = Some(o.clone());
+                }
+            },
+            observers,
+        );
+        (result.map(drop), origin.unwrap())
+    };
+    run(&reference, &mut []).0.unwrap();
+    let checkpoint_step = |out: &Path| {
+        Checkpoint::read(out.join(RUN_CHECKPOINT))
+            .unwrap()
+            .meta
+            .step
+    };
+    for (at, interrupt, kept) in [(17, false, 10), (17, true, 17), (23, true, 23)] {
+        let (result, _) = run(&stopped, &mut [&mut StopAt { at, interrupt }]);
+        match result {
+            Err(cardiomech::Error::Interrupted { interval, .. }) => {
+                assert!(interrupt);
+                assert_eq!(interval, at);
+            }
+            Err(e) => assert!(!interrupt, "{e}"),
+            Ok(()) => panic!("the observer stops the run"),
+        }
+        assert_eq!(checkpoint_step(&stopped), kept, "stopped at {at}");
+        assert!(!stopped.join("summary.json").exists());
+        let (resumed, origin) = run(&stopped, &mut []);
+        resumed.unwrap();
+        assert!(
+            matches!(origin, Origin::Resumed { intervals, .. } if intervals == kept),
+            "{origin:?}"
+        );
+        let (a, b) = (outputs(&stopped), outputs(&reference));
+        assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+        for (name, bytes) in &a {
+            assert!(bytes == &b[name], "{name} differs after stopping at {at}");
+        }
+        std::fs::remove_dir_all(&stopped).unwrap();
+    }
+}

@@ -13,9 +13,12 @@ out=$(mktemp -d)
 "$cli" run --out "$out/warm" >/dev/null   # computes the cached out/init if missing
 lscpu | grep -E "Model name|CPU family|^Model:"
 seconds() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null; t1=$(date +%s.%N); echo "$t1 - $t0" | bc; }
+ratios=()
 for k in $(seq "$rounds"); do
-  c=$(seconds "$cli" run --fresh --out "$out/cli")
-  p=$(seconds "$python" -c "import cardiomech; cardiomech.run(out='$out/py', init='out/init', fresh=True)")
-  echo "round $k: cli $c s, python $p s, ratio $(echo "scale=4; $p / $c" | bc)"
+  c=$(seconds "$cli" run --fresh --out "$out/cli" 2>/dev/null)
+  p=$(seconds "$python" -c "import cardiomech; cardiomech.run(out='$out/py', init='out/init', fresh=True)" 2>/dev/null)
+  ratios+=("$(echo "scale=4; $p / $c" | bc)")
+  echo "round $k: cli $c s, python $p s, ratio ${ratios[-1]}"
 done
+echo "median ratio $(printf '%s\n' "${ratios[@]}" | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}') of $rounds rounds"
 cmp "$out/cli/cmax.csv" "$out/py/cmax.csv" && echo "cmax.csv identical"

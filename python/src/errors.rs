@@ -1,8 +1,13 @@
 //! The exception hierarchy (`cardiomech.Error` and its subclasses), the one mapping of
 //! the library's errors onto it, and the guard every long call runs under: the GIL
-//! released, a panic caught and raised as `InternalError`.
+//! released, the work on a worker of rayon's pool (as the CLI runs its commands, so that
+//! the steppers' parallel loops are cheap fork-joins), Ctrl-C watched from the calling
+//! thread, a panic caught and raised as `InternalError`.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
@@ -89,22 +94,66 @@ pub fn to_py(error: cardiomech::Error) -> PyErr {
     }
 }
 
-/// Runs `f` with the GIL released; a library error becomes its Python exception
-/// ([`to_py`]), a panic an `InternalError` instead of unwinding into Python.
+/// Signals (Ctrl-C) that interrupted a [`guarded`] call since the module was loaded. A
+/// [`crate::watch::Watch`] stops its run after the interval under way once this count
+/// has changed since the watch was made.
+pub static INTERRUPTS: AtomicU64 = AtomicU64::new(0);
+
+/// How often the calling thread looks for pending signals while the work runs.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// Runs `f` with the GIL released on a worker of rayon's global pool while the calling
+/// thread waits, running Python's signal handlers every [`SIGNAL_POLL`] (they run only
+/// on the main thread; Ctrl-C's raises `KeyboardInterrupt`). An exception from a handler
+/// counts in [`INTERRUPTS`] and is what the call raises once `f` has returned (a watched
+/// run returns after the interval under way). A library error becomes its Python
+/// exception ([`to_py`]), a panic an `InternalError` instead of unwinding into Python.
 pub fn guarded<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
     T: Send,
     F: FnOnce() -> Result<T, PyErr> + Send,
 {
-    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
-        .unwrap_or_else(|panic| {
+    let (outcome, signal) = py.detach(|| {
+        let (done, result) = mpsc::channel();
+        let mut signal = None;
+        let outcome = rayon::in_place_scope(|scope| {
+            scope.spawn(move |_| {
+                // the receiver waits for this message: it cannot be gone
+                let _ = done.send(catch_unwind(AssertUnwindSafe(f)));
+            });
+            loop {
+                match result.recv_timeout(SIGNAL_POLL) {
+                    Ok(outcome) => break Some(outcome),
+                    Err(RecvTimeoutError::Timeout) if signal.is_none() => {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            INTERRUPTS.fetch_add(1, Ordering::SeqCst);
+                            signal = Some(e);
+                        }
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => break None,
+                }
+            }
+        });
+        (outcome, signal)
+    });
+    if let Some(signal) = signal {
+        return Err(signal);
+    }
+    match outcome {
+        Some(Ok(result)) => result,
+        Some(Err(panic)) => {
             let text = panic
                 .downcast_ref::<String>()
                 .map(String::as_str)
                 .or_else(|| panic.downcast_ref::<&str>().copied())
                 .unwrap_or("a panic without message");
             Err(InternalError::new_err(format!("internal error: {text}")))
-        })
+        }
+        None => Err(InternalError::new_err(
+            "internal error: the worker ended without a result",
+        )),
+    }
 }
 
 /// [`to_py`] as a `map_err` argument for library results.

@@ -122,6 +122,7 @@ pub fn initial_state(
 
 /// What `cardiomech.run` returns: the summary, the `Cmax(t)` series, the final fields.
 #[pyclass(module = "cardiomech", frozen)]
+#[allow(non_snake_case)] // `J`, the symbol of the field
 pub struct RunResult {
     /// `summary.json` as a dict.
     #[pyo3(get)]
@@ -135,6 +136,13 @@ pub struct RunResult {
     /// The final first ionic state (`w`), shape `(ny, nx)`.
     #[pyo3(get)]
     w: Py<PyAny>,
+    /// Every final ionic state, shape `(ny, nx, n_states)` (as `Simulation.states`).
+    #[pyo3(get)]
+    states: Py<PyAny>,
+    /// `J = det F` of the last interval at the electrical nodes, shape `(ny, nx)` (what
+    /// `J.npy` holds).
+    #[pyo3(get)]
+    J: Py<PyAny>,
     /// The final displacement on the mechanics grid, shape `(nym, nxm, 2)`.
     #[pyo3(get)]
     displacement: Py<PyAny>,
@@ -241,6 +249,8 @@ fn result(
         cmax: cmax_columns(py, simulation.trace())?.unbind(),
         v: scalar_field(py, &grid, tissue.v().to_vec())?.unbind(),
         w: scalar_field(py, &grid, tissue.state_field(0))?.unbind(),
+        states: vector_field(py, &grid, tissue.n_states(), tissue.states().to_vec())?.unbind(),
+        J: scalar_field(py, &grid, simulation.deformation().jacobian().to_vec())?.unbind(),
         displacement: vector_field(py, &mechanics_grid, 2, state.displacement.clone())?.unbind(),
         t: tissue.t(),
         out,

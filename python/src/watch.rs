@@ -1,17 +1,27 @@
-//! The observer that lets Python in between two mechanics intervals: pending signals
-//! (Ctrl-C raises `KeyboardInterrupt`) and the caller's progress callback.
+//! The observer that lets Python in between two mechanics intervals: Ctrl-C (seen by
+//! the waiting caller, [`crate::errors::guarded`]) stops the run, and the caller's
+//! progress callback is called.
+
+use std::sync::atomic::Ordering;
 
 use cardiomech::coupled::{Observer, Sample};
 use pyo3::prelude::*;
 
-/// After every interval: takes the GIL, runs the pending signal handlers and calls
-/// `progress(done, total)`; the first Python exception stops the run (kept in
-/// [`Watch::take_error`], the run returning a library error that stands for it).
+use crate::errors::INTERRUPTS;
+
+/// After every interval: takes the GIL and calls `progress(done, total)` (every interval
+/// done is reported), then stops the run if a signal interrupted the call since the
+/// watch was made; an exception of the callback stops the run too (kept in
+/// [`Watch::take_error`]). A stop
+/// is [`cardiomech::Error::Interrupted`]: the interval is complete, and checkpointed
+/// where the run writes checkpoints.
 pub struct Watch {
     progress: Option<Py<PyAny>>,
     /// Intervals done before the call started (a stepped case counts from its own).
     offset: u64,
     total: u64,
+    /// [`INTERRUPTS`] when the watch was made.
+    interrupts: u64,
     error: Option<PyErr>,
 }
 
@@ -22,6 +32,7 @@ impl Watch {
             progress,
             offset,
             total,
+            interrupts: INTERRUPTS.load(Ordering::SeqCst),
             error: None,
         }
     }
@@ -40,18 +51,22 @@ impl Watch {
 
 impl Observer for Watch {
     fn observe(&mut self, sample: &Sample<'_>) -> cardiomech::Result<()> {
-        let done = sample.state.intervals.saturating_sub(self.offset);
-        let (progress, total) = (&self.progress, self.total);
-        Python::attach(|py| {
-            py.check_signals()?;
-            if let Some(callback) = progress {
-                callback.call1(py, (done, total))?;
+        let interval = sample.state.intervals;
+        let stop = |reason: &str| cardiomech::Error::Interrupted {
+            interval,
+            reason: reason.into(),
+        };
+        if let Some(callback) = &self.progress {
+            let done = interval.saturating_sub(self.offset);
+            let called = Python::attach(|py| callback.call1(py, (done, self.total)).map(drop));
+            if let Err(error) = called {
+                self.error = Some(error);
+                return Err(stop("the progress callback raised"));
             }
-            Ok(())
-        })
-        .map_err(|error: PyErr| {
-            self.error = Some(error);
-            cardiomech::Error::Config("stopped from Python".into())
-        })
+        }
+        if INTERRUPTS.load(Ordering::SeqCst) != self.interrupts {
+            return Err(stop("a signal (Ctrl-C) in Python"));
+        }
+        Ok(())
     }
 }

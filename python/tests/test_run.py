@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,8 @@ def test_run_is_the_cli_run(
     assert np.array_equal(result.w.ravel(), arrays["states"])
     assert np.array_equal(result.displacement.ravel(), arrays["displacement"])
     assert result.v.shape == (40, 40) and result.displacement.shape == (10, 10, 2)
+    assert np.array_equal(result.J, np.load(tmp_path / "cli" / "J.npy"))
+    assert np.array_equal(result.states[..., 0], np.load(tmp_path / "cli" / "w.npy"))
 
 
 def test_without_out_nothing_is_written_and_the_numbers_are_the_same(
@@ -86,7 +89,8 @@ def test_interrupted_run_resumes_bitwise(
     with pytest.raises(KeyboardInterrupt):
         cardiomech.run(small, out=tmp_path / "cut", init=init_dir, progress=stop_at_35)
     assert seen == [(k, 60) for k in range(1, 36)]
-    assert read(tmp_path / "cut" / "checkpoint.chk")[0]["step"] == 30
+    # checkpointed where it stopped, not only at the last periodic checkpoint (30)
+    assert read(tmp_path / "cut" / "checkpoint.chk")[0]["step"] == 35
     resumed = cardiomech.run(small, out=tmp_path / "cut", init=init_dir)
     assert resumed.origin == "resumed"
     for name in ["cmax.csv", "probes.csv"]:
@@ -110,6 +114,7 @@ def test_simulation_steps_like_a_run(small: cardiomech.Config, init_dir: Path) -
     for name in ["t", "cmax", "shift_x", "shift_y"]:
         assert np.array_equal(sim.cmax[name], whole.cmax[name]), name
     assert sim.analysis()["classification"] == whole.summary["classification"]
+    assert np.array_equal(sim.J, whole.J) and np.array_equal(sim.states, whole.states)
     assert np.all(sim.J > 0) and np.abs(sim.J - 1).max() > 1e-4
 
 
@@ -149,6 +154,36 @@ def test_sigint_stops_between_intervals(small: cardiomech.Config, init_dir: Path
         signal.signal(signal.SIGINT, previous)
 
 
+def test_sigint_in_a_run_leaves_a_checkpoint_where_it_stopped(
+    small: cardiomech.Config, init_dir: Path, tmp_path: Path
+) -> None:
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals reach the main thread only")
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        calls: list[int] = []
+
+        def interrupt_at_5(done: int, total: int) -> None:
+            calls.append(done)
+            if done == 5:
+                os.kill(os.getpid(), signal.SIGINT)
+            # the run goes on in a worker; the waiting caller sees the signal within
+            # its poll (20 ms): give it that time, as a slower interval would
+            time.sleep(0.2)
+
+        with pytest.raises(KeyboardInterrupt):
+            cardiomech.run(small, out=tmp_path / "cut", init=init_dir, progress=interrupt_at_5)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    stopped = read(tmp_path / "cut" / "checkpoint.chk")[0]["step"]
+    assert 5 <= stopped < 60 and calls[-1] == stopped
+    resumed = cardiomech.run(small, out=tmp_path / "cut", init=init_dir)
+    whole = cardiomech.run(small, out=tmp_path / "whole", init=init_dir)
+    assert resumed.origin == "resumed"
+    for name in ["cmax.csv", "probes.csv"]:
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes()
+
+
 def interrupted_then_continued(small: cardiomech.Config, init_dir: Path) -> None:
     """SIGINT during `advance` raises KeyboardInterrupt after the interval under way;
     advancing the rest gives the uninterrupted state."""
@@ -159,6 +194,9 @@ def interrupted_then_continued(small: cardiomech.Config, init_dir: Path) -> None
         calls.append(done)
         if done == 5:
             os.kill(os.getpid(), signal.SIGINT)
+            # the run goes on in a worker; the waiting caller sees the signal within
+            # its poll (20 ms): give it that time, as a slower interval would
+            time.sleep(0.2)
 
     with pytest.raises(KeyboardInterrupt):
         sim.advance(60.0, progress=interrupt_at_5)

@@ -700,6 +700,12 @@ impl Simulation {
         &self.state
     }
 
+    /// The deformation of the last interval at the electrical nodes (`J`, `Ic`, the
+    /// tensor conductivity), what `J.npy` and `Ic.npy` hold.
+    pub fn deformation(&self) -> &Deformation {
+        &self.deformation
+    }
+
     /// The tips and the pseudo-ECG.
     pub fn measurements(&self) -> &Measurements {
         &self.measurements
@@ -803,29 +809,37 @@ struct CheckpointObserver<'a> {
 }
 
 impl Observer for CheckpointObserver<'_> {
+    /// The recorder, the measurements and the other observers see the interval, then
+    /// the checkpoint is written if the interval is one of every `every`, or if an
+    /// observer asked to stop ([`Error::Interrupted`]: the others still see the
+    /// interval, so a resumed run has shown every observer every interval).
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         self.recorder.observe(sample)?;
         self.measurements.observe(sample)?;
+        let mut interrupted = None;
         for observer in &mut self.others {
-            observer.observe(sample)?;
+            match observer.observe(sample) {
+                Err(e @ Error::Interrupted { .. }) => {
+                    interrupted.get_or_insert(e);
+                }
+                other => other?,
+            }
         }
         let state = sample.state;
-        let Some(path) = self.path else {
-            return Ok(());
-        };
-        if self.every == 0 || !state.intervals.is_multiple_of(self.every) {
-            return Ok(());
+        let due = state.intervals.is_multiple_of(self.every.max(1)) || interrupted.is_some();
+        if let (Some(path), true, true) = (self.path, self.every > 0, due) {
+            let mut timings = self.earlier;
+            timings += *sample.timings;
+            save_case(
+                self.recorder,
+                self.measurements,
+                state,
+                self.meta.clone(),
+                &timings,
+            )
+            .write(path)?;
         }
-        let mut timings = self.earlier;
-        timings += *sample.timings;
-        save_case(
-            self.recorder,
-            self.measurements,
-            state,
-            self.meta.clone(),
-            &timings,
-        )
-        .write(path)
+        interrupted.map_or(Ok(()), Err)
     }
 
     fn wants_stop(&self) -> bool {

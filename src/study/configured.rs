@@ -111,8 +111,9 @@ pub fn run_case(
 /// ([`super::run_case_observed_with`]); returns the finished simulation, its outputs written.
 ///
 /// # Errors
-/// As [`run_case`], and the observers' errors (the run then stops, leaving the last
-/// periodic checkpoint in `out`).
+/// As [`run_case`], and the observers' errors: the run then stops, leaving the last
+/// periodic checkpoint in `out`, or, for [`crate::Error::Interrupted`], a checkpoint of
+/// the interval it stopped at.
 pub fn run_case_observed(
     config: &Config,
     init: TissueState,
