@@ -306,6 +306,55 @@ fn the_reference_sweep_writes_its_files() {
     assert_eq!(read_csv(&r.dir), r.csv);
 }
 
+/// A sweep asked to stop (`run_stoppable`, what the Python bindings do on Ctrl-C) stops
+/// its points under way after their interval: none of them is recorded or reported as
+/// failed, they count as remaining, and the rerun computes them to the same csv.
+#[test]
+fn a_stopped_sweep_leaves_its_points_under_way_for_the_rerun() {
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let r = reference();
+    let dir = fresh_dir("stopped");
+    let (intervals, stopped) = (AtomicU64::new(0), AtomicBool::new(false));
+    let per_point = small_config().coupling.t_end as u64; // one interval per time unit
+                                                          // stop in the middle of the second pair of points
+    let events = |e: SweepEvent<'_>| {
+        if let SweepEvent::Progress { intervals: n } = e {
+            if intervals.fetch_add(n, Ordering::SeqCst) + n >= 2 * per_point + per_point / 2 {
+                stopped.store(true, Ordering::SeqCst);
+            }
+        }
+    };
+    let first = Sweep::new(small_plan(), &dir)
+        .run_stoppable(&r.init, &options(2, 2, None), &events, &|| {
+            stopped.load(Ordering::SeqCst)
+        })
+        .unwrap();
+    assert!(first.failed.is_empty(), "{:?}", first.failed);
+    assert!(
+        (1..9).contains(&first.computed) && first.computed + first.remaining == 9,
+        "{} computed, {} remaining",
+        first.computed,
+        first.remaining
+    );
+    let records = std::fs::read_dir(dir.join(store::POINTS_DIR))
+        .unwrap()
+        .count();
+    assert_eq!(
+        records, first.computed,
+        "only finished points have a record"
+    );
+    assert!(
+        intervals.load(Ordering::SeqCst) < 9 * per_point,
+        "the points under way stopped early"
+    );
+    let second = run(&dir, &r.init, options(2, 2, None), &|_| {});
+    assert_eq!(
+        (second.computed, second.reused),
+        (first.remaining, first.computed)
+    );
+    assert_eq!(read_csv(&dir), r.csv);
+}
+
 #[test]
 fn a_sweep_stopped_by_the_point_limit_resumes_to_the_same_csv() {
     let r = reference();

@@ -17,7 +17,7 @@ use cardiomech::Grid;
 
 use crate::arrays::{cmax_columns, json, vector_field};
 use crate::config::{effective, PyConfig};
-use crate::errors::{guarded, lib, ParameterError};
+use crate::errors::{guarded, lib, ParameterError, INTERRUPTS};
 
 /// What `cardiomech.analyze` returns: the `summary.json` and the `cmax.csv` of
 /// `cardiomech analyze`.
@@ -219,7 +219,8 @@ fn param_range(name: &str, value: &Bound<'_, PyAny>) -> PyResult<ParamRange> {
 /// The `(beta, Gs)` map (`cardiomech sweep --out OUT`): computes the points `out` does
 /// not hold yet, `jobs` at a time, then returns one record per finished point (the
 /// scalars of its summary: `beta`, `gs`, `classification`, `cycles`, `mean_period`, ...)
-/// for `pandas.DataFrame(records)`. Ctrl-C stops it after the points under way.
+/// for `pandas.DataFrame(records)`. Ctrl-C stops the points under way after their
+/// interval (left without record: a rerun computes them) and raises `KeyboardInterrupt`.
 #[pyfunction]
 #[pyo3(signature = (beta, gs, *, out, config = None, t_end = None, jobs = None, init = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
@@ -266,8 +267,14 @@ pub fn sweep<'py>(
             });
         }
     };
+    // Ctrl-C (seen by `guarded`'s waiting thread) stops the points under way after
+    // their interval; they and the rest are left for a rerun
+    let interrupts = INTERRUPTS.load(Ordering::SeqCst);
+    let stop = || INTERRUPTS.load(Ordering::SeqCst) != interrupts;
     loop {
-        let report = guarded(py, || lib(sweep.run(&init, &options, &events)))?;
+        let report = guarded(py, || {
+            lib(sweep.run_stoppable(&init, &options, &events, &stop))
+        })?;
         if let Some((point, error)) = report.failed.first() {
             return Err(crate::errors::to_py(cardiomech::Error::Config(format!(
                 "sweep: {} failed: {error}",

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 import subprocess
+import threading
+import time
 from pathlib import Path
+from typing import Any, Callable, Optional
 
 import numpy as np
 import pytest
@@ -83,3 +88,38 @@ def test_sweep_records_are_the_cli_sweep(cli: Path, tmp_path: Path, init_dir: Pa
     assert again == records
     with pytest.raises(cardiomech.ParameterError, match="beta"):
         cardiomech.sweep("0.2:0.1:x", 0.3, out=tmp_path / "bad")
+
+
+def test_sigint_stops_a_sweep_and_the_rerun_completes_it(tmp_path: Path, init_dir: Path) -> None:
+    """Ctrl-C stops the points under way after their interval; the rerun computes them."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals reach the main thread only")
+    config = cardiomech.Config.from_toml(SMALL)
+
+    def sweep(out: Path, progress: Optional[Callable[[int, int], None]] = None) -> list[dict[str, Any]]:
+        return cardiomech.sweep(
+            "0.1:0.2:0.1", "0.1:0.2:0.1", out=out, config=config, t_end=20.0,
+            init=init_dir, jobs=2, progress=progress,
+        )
+
+    whole = sweep(tmp_path / "whole")
+    seen: list[int] = []
+
+    def interrupt(done: int, total: int) -> None:
+        seen.append(done)
+        if done >= 10 and len(seen) == 10:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the waiting caller looks for signals every 20 ms
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sweep(tmp_path / "cut", interrupt)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert seen[-1] < 80, "the points under way stopped before their end"
+    assert len(list((tmp_path / "cut" / "points").iterdir())) < 4
+    def physics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+
+    assert physics(sweep(tmp_path / "cut")) == physics(whole)

@@ -29,12 +29,13 @@ use std::time::Instant;
 pub use range::{ParamRange, Shard, MAX_RANGE_LEN};
 pub use store::{PointRecord, PointState};
 
+use crate::coupled::{Observer, Sample};
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::host;
 use crate::io::{FolderLock, Lattice};
 use crate::study::{
-    load_or_run_init, simulate, Config, RunSummary, SimulateOptions, RUN_BYTES_PER_NODE,
+    load_or_run_init, simulate_observed, Config, RunSummary, SimulateOptions, RUN_BYTES_PER_NODE,
 };
 
 /// One point of a sweep: indices into the ranges and the parameter values.
@@ -243,7 +244,8 @@ pub struct SweepReport {
     pub computed: usize,
     /// Points of the shard already finished.
     pub reused: usize,
-    /// Points of the shard left by the point limit.
+    /// Points of the shard left by the point limit, or by a stop
+    /// ([`Sweep::run_stoppable`]).
     pub remaining: usize,
     /// Points whose computation failed, with the error.
     pub failed: Vec<(Point, Error)>,
@@ -319,6 +321,24 @@ impl Sweep {
         options: &SweepOptions,
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
     ) -> Result<SweepReport> {
+        self.run_stoppable(init, options, events, &|| false)
+    }
+
+    /// [`Sweep::run`] that stops once `stop()` is true (asked after every mechanics
+    /// interval of every point, e.g. a flag set on Ctrl-C): the points under way stop
+    /// after their interval and, like the points not started, are left without record
+    /// and counted in [`SweepReport::remaining`] (a rerun computes them); the outputs are
+    /// written from the finished points.
+    ///
+    /// # Errors
+    /// As [`Sweep::run`].
+    pub fn run_stoppable(
+        &self,
+        init: &Path,
+        options: &SweepOptions,
+        events: &(dyn Fn(SweepEvent<'_>) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<SweepReport> {
         let start = Instant::now();
         self.plan.config.validate()?;
         crate::study::ensure_run_fits(&self.plan.config)?;
@@ -353,7 +373,7 @@ impl Sweep {
         };
         if !todo.is_empty() {
             let state = load_or_run_init(&self.plan.config, init)?;
-            self.compute(&todo, &state, options, events, &mut report)?;
+            self.compute(&todo, &state, options, events, stop, &mut report)?;
         }
         self.write_outputs()?;
         report.seconds = start.elapsed().as_secs_f64();
@@ -395,6 +415,7 @@ impl Sweep {
         init: &TissueState,
         options: &SweepOptions,
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
         report: &mut SweepReport,
     ) -> Result<()> {
         let workers = options.jobs.min(todo.len());
@@ -413,13 +434,17 @@ impl Sweep {
             for pool in &pools {
                 scope.spawn(|| {
                     while let Some(point) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
+                        if stop() {
+                            break;
+                        }
                         let outcome =
-                            pool.install(|| self.compute_point(point, init, options, events));
+                            pool.install(|| self.compute_point(point, init, options, events, stop));
                         match &outcome {
                             Ok(summary) => events(SweepEvent::Finished {
                                 point: *point,
                                 summary,
                             }),
+                            Err(Error::Interrupted { .. }) => continue,
                             Err(error) => events(SweepEvent::Failed {
                                 point: *point,
                                 error,
@@ -442,6 +467,7 @@ impl Sweep {
                 Err(error) => report.failed.push((point, error)),
             }
         }
+        report.remaining += todo.len() - report.computed - report.failed.len();
         report.failed.sort_by_key(|(p, _)| (p.i, p.j));
         Ok(())
     }
@@ -453,6 +479,7 @@ impl Sweep {
         init: &TissueState,
         options: &SweepOptions,
         events: &(dyn Fn(SweepEvent<'_>) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
     ) -> Result<RunSummary> {
         let config = self.plan.point_config(point)?;
         let mut reported = 0;
@@ -462,7 +489,7 @@ impl Sweep {
             });
             reported = done;
         };
-        let simulation = simulate(
+        let simulation = simulate_observed(
             &config,
             init.clone(),
             SimulateOptions {
@@ -470,6 +497,7 @@ impl Sweep {
                 peak_frames: options.pictures,
             },
             &mut progress,
+            &mut [&mut StopWhen(stop)],
         )?;
         // a run that ended early (extinct) skips the rest of its intervals
         let skipped = self.intervals_per_point().saturating_sub(reported);
@@ -605,4 +633,19 @@ fn best_state(sweeps: &[Sweep], point: &Point) -> Result<PointState> {
 
 fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
+/// Stops a point's run ([`Error::Interrupted`]) once `stop()` is true.
+struct StopWhen<'a>(&'a (dyn Fn() -> bool + Sync));
+
+impl Observer for StopWhen<'_> {
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
+        if (self.0)() {
+            return Err(Error::Interrupted {
+                interval: sample.state.intervals,
+                reason: "the sweep was asked to stop".into(),
+            });
+        }
+        Ok(())
+    }
 }
