@@ -191,7 +191,7 @@ def cell(
     config: Optional[Config] = None,
     *,
     v0: float = 0.3,
-    w0: float = 0.0,
+    w0: Optional[float] = None,
     ic: float = 1.0,
     gs: float = 0.0,
     dt: float = 0.02,

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyString, PyTuple};
 
 use cardiomech::analysis::{analyze_stack, AnalysisConfig, Correlation};
-use cardiomech::ionic::cell::{CellRun, HeldStretch};
+use cardiomech::ionic::cell::{CellRun, HeldStretch, Trace};
 use cardiomech::ionic::{IonicModel, Scheme};
 use cardiomech::study::{CaseSettings, IonicChoice};
 use cardiomech::sweep::{ParamRange, PointState, Sweep, SweepEvent, SweepOptions, SweepPlan};
@@ -91,19 +91,19 @@ pub fn analyze(
 }
 
 /// One cell of the configuration's ionic model (`[ionic]`), held at the squared fibre
-/// stretch `ic` with SAC conductance `gs`, from `(v0, w0)` to `t_end`: what
-/// `cardiomech cell` computes (for Aliev–Panfilov). Returns `t`, `v`, `w` (arrays; `w`
-/// is the model's first state, and Fenton–Karma and Bueno-Orovio start from their
-/// resting gates, `w0` unused), `peak`, `t_peak` and `apd90` (`None` if no action
+/// stretch `ic` with SAC conductance `gs`, from `v0` and the model's resting states (the
+/// first replaced by `w0` if given) to `t_end`: what `cardiomech cell` computes (for
+/// Aliev–Panfilov). Returns `t`, `v`, `w` (arrays; `w` is the model's first state),
+/// `states` (every state by name), `peak`, `t_peak` and `apd90` (`None` if no action
 /// potential or no repolarisation).
 #[pyfunction]
-#[pyo3(signature = (config = None, *, v0 = 0.3, w0 = 0.0, ic = 1.0, gs = 0.0, dt = 0.02, t_end = 100.0, scheme = "semi-implicit"))]
+#[pyo3(signature = (config = None, *, v0 = 0.3, w0 = None, ic = 1.0, gs = 0.0, dt = 0.02, t_end = 100.0, scheme = "semi-implicit"))]
 #[allow(clippy::too_many_arguments)]
 pub fn cell<'py>(
     py: Python<'py>,
     config: Option<PyRef<'_, PyConfig>>,
     v0: f64,
-    w0: f64,
+    w0: Option<f64>,
     ic: f64,
     gs: f64,
     dt: f64,
@@ -124,24 +124,13 @@ pub fn cell<'py>(
         stretch: HeldStretch { gs, ic },
     };
     lib(config.ionic.validate())?;
-    let trace = guarded(py, || {
+    let (trace, names) = guarded(py, || {
         lib(match &config.ionic {
-            IonicChoice::AlievPanfilov(model) => run.run(model, v0, &[w0]),
-            IonicChoice::MitchellSchaeffer(model) => run.run(model, v0, &[w0]),
-            // the models with several gates start from their resting gates
-            IonicChoice::FentonKarma(model) => run.run(
-                &model.parameters,
-                v0,
-                &IonicModel::<f64>::resting_state(&model.parameters).1,
-            ),
-            IonicChoice::BuenoOrovio(model) => run.run(
-                &model.parameters,
-                v0,
-                &IonicModel::<f64>::resting_state(&model.parameters).1,
-            ),
-            IonicChoice::LuoRudy1991(model) => {
-                run.run(model, v0, &IonicModel::<f64>::resting_state(model).1)
-            }
+            IonicChoice::AlievPanfilov(model) => cell_run(&run, model, v0, w0),
+            IonicChoice::MitchellSchaeffer(model) => cell_run(&run, model, v0, w0),
+            IonicChoice::FentonKarma(model) => cell_run(&run, &model.parameters, v0, w0),
+            IonicChoice::BuenoOrovio(model) => cell_run(&run, &model.parameters, v0, w0),
+            IonicChoice::LuoRudy1991(model) => cell_run(&run, model, v0, w0),
         })
     })?;
     let ap = trace.action_potential(0.0);
@@ -152,10 +141,32 @@ pub fn cell<'py>(
         "w",
         numpy::IntoPyArray::into_pyarray(trace.state(0).collect::<Vec<_>>(), py),
     )?;
+    let states = PyDict::new(py);
+    for (s, name) in names.iter().enumerate() {
+        let values = trace.state(s).collect::<Vec<_>>();
+        states.set_item(*name, numpy::IntoPyArray::into_pyarray(values, py))?;
+    }
+    d.set_item("states", states)?;
     d.set_item("peak", ap.peak)?;
     d.set_item("t_peak", ap.t_peak)?;
     d.set_item("apd90", ap.apd90)?;
     Ok(d)
+}
+
+/// `run` of `model` from `v0` and its resting states, the first replaced by `w0` if
+/// given; with the names of the states.
+fn cell_run<M: IonicModel>(
+    run: &CellRun,
+    model: &M,
+    v0: f64,
+    w0: Option<f64>,
+) -> cardiomech::Result<(Trace, Vec<&'static str>)> {
+    let mut states = model.resting_state().1;
+    if let (Some(w0), Some(first)) = (w0, states.first_mut()) {
+        *first = w0;
+    }
+    let trace = run.run(model, v0, &states)?;
+    Ok((trace, model.state_names().to_vec()))
 }
 
 /// The quasi-static deformation of the potential map `v` (shape `(ny, nx)`, on the

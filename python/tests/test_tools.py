@@ -34,6 +34,23 @@ def test_cell_is_the_cli_cell(cli: Path, tmp_path: Path) -> None:
         cardiomech.cell(t_end=-1.0)
 
 
+def test_cell_starts_other_models_from_their_resting_states() -> None:
+    """Mitchell-Schaeffer's state is its gate `h`, open (1) at rest: `cell` starts from
+    it (it used to start from `w0 = 0`, a closed gate, and never fired); `w0` replaces
+    the first state when given."""
+    config = cardiomech.Config()
+    config.ionic = {"model": "mitchell-schaeffer"}
+    kw: dict[str, Any] = dict(v0=0.3, dt=0.01, t_end=500.0, scheme="explicit-euler")
+    fired = cardiomech.cell(config, **kw)
+    assert list(fired["states"]) == ["h"] and fired["states"]["h"][0] == 1.0
+    assert np.array_equal(fired["w"], fired["states"]["h"])
+    # the open-gate ceiling v+ = (1 + sqrt(1 - 4 tau_in / tau_out)) / 2 (tau_in = 0.3,
+    # tau_out = 6): about 0.947; the action potential comes close to it and repolarises
+    assert 0.9 < fired["peak"] < 0.95 and fired["apd90"] is not None
+    closed = cardiomech.cell(config, w0=0.0, **kw)
+    assert closed["states"]["h"][0] == 0.0 and closed["peak"] == 0.3 and closed["apd90"] is None
+
+
 def test_mech_is_the_cli_mech(cli: Path, tmp_path: Path) -> None:
     y, x = np.mgrid[0:40, 0:40]
     v = 0.5 + 0.5 * np.sin(2 * np.pi * x / 40) * np.cos(2 * np.pi * y / 40)
