@@ -19,7 +19,7 @@
 //!
 //! | CPU | kernel | why |
 //! |---|---|---|
-//! | AMD, family 25 (0x19) or 26 (0x1A): Zen 3, Zen 4, Zen 5 | `divide` | Zen 4 (EPYC, family 25 model 17) measured: the kernel alone 1.54 ns/cell against 1.87 ns/cell (fastest of 25 interleaved rounds, 200-cell rows, f64), the rigid tissue in `docs/electrics.md`. Zen 3 and Zen 5 not measured: chosen because they share Zen 4's divider (Agner Fog's instruction tables), an assumption |
+//! | AMD, family 25 (0x19) or 26 (0x1A): Zen 3, Zen 4, Zen 5 | `divide` | Zen 4 (EPYC, family 25 model 17) measured: the kernel alone 1.54 ns/cell against 1.87 ns/cell (fastest of 25 interleaved rounds, 200-cell rows, f64). Zen 5 (EPYC, family 26 model 2) measured: 0.73 against 1.08 ns/cell (criterion `kernel_variants`, 200-cell rows, f64), the rigid 200² tissue 1.24x. Both in `docs/electrics.md`. Zen 3 not measured: it shares Zen 4's divider (Agner Fog's instruction tables), an assumption |
 //! | Intel (any) | `division-free` | measured on the project's Xeon (sessions 1–7): 3–4 % faster than two hardware operations |
 //! | anything else (older AMD, AArch64, unknown) | `division-free` | not measured; the historical kernel, so results there do not change |
 //!
