@@ -78,6 +78,7 @@ fn mechanics_interval(c: &mut Criterion) {
         coupled.mechanics_grid(),
         Some(0),
         coupled.conduction(),
+        config.mechanics_dt(),
     )
     .expect("measurements");
     let report = IntervalReport {

@@ -120,10 +120,21 @@ fn a_folder_of_another_case_is_refused_unless_forced() {
         );
         assert_eq!(std::fs::read(out.join("cmax.csv")).unwrap(), cmax);
     }
-    // the same case again is fine (it resumes the finished run)
+    // the same case again is fine (it resumes the finished run), also when its
+    // config.toml was written by an earlier version that lacked keys added since at
+    // their defaults (here `[sac] reversal` and `[output] tip_delay`)
+    let written = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    let older: String = written
+        .lines()
+        .filter(|l| !l.starts_with("reversal =") && !l.starts_with("tip_delay ="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(older.len() < written.len());
+    std::fs::write(out.join("config.toml"), older).unwrap();
     let same = output(&mut cli(&["run"], &config, &out, &init));
     assert!(same.status.success(), "{}", stderr(&same));
     assert_eq!(std::fs::read(out.join("cmax.csv")).unwrap(), cmax);
+    assert_eq!(std::fs::read_to_string(out.join("config.toml")).unwrap(), written);
     let forced = output(&mut cli(
         &["run", "--beta", "0.2", "--force"],
         &config,

@@ -28,6 +28,12 @@ fn bad_values_are_refused_with_the_key_name_when_read() {
         // shorter than one mechanics interval (50 x 0.02): nothing to simulate
         ("[coupling]\nt_end = 0.49\n", "t_end"),
         ("[coupling]\nmechanics_interval = 100000\n", "t_end"),
+        // the tips' delay: whole mechanics intervals (1 time unit here), finite, >= 0
+        ("[output]\ntip_delay = -1.0\n", "[output] tip_delay"),
+        ("[output]\ntip_delay = 2.5\n", "[output] tip_delay"),
+        ("[output]\ntip_delay = 0.4\n", "[output] tip_delay"),
+        ("[output]\ntip_delay = nan\n", "[output] tip_delay"),
+        ("[output]\ntip_delay = 1e300\n", "[output] tip_delay"),
         // spiral segments that lay nothing on the 200 x 200 tissue [-100, 100)^2
         (
             "[electrics.protocol]\nkind = \"broken-wave\"\n[electrics.protocol.segments.excited]\nx = [500.0, 580.0]\ny = [0.0, 4.0]\n",

@@ -100,11 +100,13 @@ fn the_normalised_activation_and_the_sac_reversal_parse() {
     assert_eq!((config.sac.gs, config.sac.reversal), (0.3, -10.0));
     let back = Config::from_toml_str(&config.to_toml_complete()).unwrap();
     assert_eq!((back.activation, back.sac), (config.activation, config.sac));
-    // the default is the paper's reversal, and a written default configuration does not
-    // name it (it is the configuration of before)
+    // the default is the paper's reversal; a serialised default configuration (what a
+    // case's identity is made of) does not name it, so it is the configuration of
+    // before; the complete form (`config --print-default`, `config.toml`) shows it
     let default = Config::default();
     assert_eq!(default.sac.reversal, 1.0);
-    assert!(!default.to_toml_complete().contains("reversal ="));
+    assert!(!default.to_toml().contains("reversal"));
+    assert!(default.to_toml_complete().contains("reversal = 1.0"));
 }
 
 fn cell(args: &[&str]) -> std::process::Output {

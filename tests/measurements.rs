@@ -3,8 +3,9 @@
 
 mod common;
 
-use cardiomech::electrics::observables::UpstrokeDetector;
+use cardiomech::electrics::observables::{PhaseSingularities, UpstrokeDetector};
 use cardiomech::electrics::tissue::TissueState;
+use cardiomech::measure::TipTracker;
 use cardiomech::study::{self, Config, SimulateOptions, Simulation, TipsSummary};
 use std::sync::OnceLock;
 
@@ -174,4 +175,59 @@ fn bad_output_keys_are_refused_naming_the_key() {
         .to_string();
         assert!(err.contains(key), "{key}: {err}");
     }
+}
+
+/// Records `v` after every interval.
+struct Potentials(Vec<(f64, Vec<f64>)>);
+
+impl cardiomech::coupled::Observer for Potentials {
+    fn observe(&mut self, sample: &cardiomech::coupled::Sample<'_>) -> cardiomech::Result<()> {
+        let tissue = &sample.state.tissue;
+        self.0.push((tissue.t(), tissue.v().to_vec()));
+        Ok(())
+    }
+}
+
+/// Tips from `v` and the potential `tip_delay` earlier (`[output] tip_delay`): the run's
+/// tracker sees exactly the pairs `(v(t), v(t - tau))` for `t >= tau`, `tau` in whole
+/// intervals, as a tracker fed by hand from the run's own maps (the delay's
+/// bookkeeping: start, alignment, no sample lost or repeated); the other results do
+/// not change.
+#[test]
+fn the_delayed_potential_pairs_each_map_with_the_one_tau_earlier() {
+    let recovery = simulate(&rigid(60.0));
+    let mut config = rigid(60.0);
+    config.output.tip_delay = 7.0;
+    let mut maps = Potentials(vec![(0.0, init().v().to_vec())]);
+    let delayed = study::simulate_observed(
+        &config,
+        init().clone(),
+        SimulateOptions::default(),
+        &mut |_, _| {},
+        &mut [&mut maps],
+    )
+    .unwrap();
+    let grid = config.electrics.grid;
+    let detector = PhaseSingularities::try_new(grid, config.output.tip_reference).unwrap();
+    let mut by_hand = TipTracker::try_new(detector, config.output.tip_link_radius).unwrap();
+    for k in 7..maps.0.len() {
+        // reference positions only (the deformed ones need each sample's displacement)
+        let (t, v) = &maps.0[k];
+        by_hand.track(*t, v, &maps.0[k - 7].1, None).unwrap();
+    }
+    let run = delayed.measurements().tips().unwrap();
+    assert_eq!(run.counts(), by_hand.counts());
+    let positions = |t: &TipTracker| -> Vec<_> {
+        t.rows()
+            .iter()
+            .map(|r| (r.t, r.id, r.charge, r.position, r.phase))
+            .collect()
+    };
+    assert_eq!(positions(run), positions(&by_hand));
+    assert_eq!(run.counts()[0][0], 7.0, "tracked from t = tau on");
+    assert_eq!(delayed.trace().samples(), recovery.trace().samples());
+    assert_eq!(
+        delayed.recorder().probe_rows(),
+        recovery.recorder().probe_rows()
+    );
 }

@@ -545,15 +545,23 @@ impl cardiomech::coupled::Observer for StopAt {
 /// leaves the last periodic checkpoint, as before.
 #[test]
 fn an_interrupted_run_is_checkpointed_where_it_stopped_and_resumes_to_the_same_files() {
-    let dir = fresh_dir("interrupted");
     let mut config = small_config();
     config.coupling.t_end = 40.0;
+    stopped_and_resumed(&config, "interrupted");
+    // the delayed potential of the tips (`[output] tip_delay`) resumes with its history
+    config.output.tip_delay = 5.0;
+    stopped_and_resumed(&config, "interrupted-delayed-tips");
+}
+
+/// Runs `config` whole and stopped at a few intervals then resumed (see above).
+fn stopped_and_resumed(config: &Config, name: &str) {
+    let dir = fresh_dir(name);
     let (reference, stopped) = (dir.join("reference"), dir.join("stopped"));
     let init = &init_dir().1;
     let run = |out: &Path, observers: &mut [&mut dyn cardiomech::coupled::Observer]| {
         let mut origin = None;
         let result = study::run_case_observed(
-            &config,
+            config,
             init.clone(),
             out,
             Restart::Resume,

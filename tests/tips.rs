@@ -278,3 +278,34 @@ fn kasa_fit_recovers_a_circle_from_an_arc() {
     assert!((c[0] - 5.0).abs() < 1e-9 && (c[1] + 2.0).abs() < 1e-9 && (r - 3.0).abs() < 1e-9);
     assert!(fit_circle(&pts[..2]).is_none());
 }
+
+/// The time-delay pair `(v(t), v(t - tau))` of a spiral rotating rigidly about a fixed
+/// centre with `Omega tau = pi / 2`: `v(t - tau)` is `v` a quarter turn later in phase,
+/// so the pair is `(cos phi, -sin phi)` around the reference, and its one singularity
+/// is the centre, of charge -1 (the phase turns the other way).
+#[test]
+fn the_delayed_potential_of_a_rotating_spiral_has_its_tip_at_the_centre() {
+    let grid = Grid::try_new(96, 96, 1.0, [-48.0, -48.0]).unwrap();
+    let (centre, period) = ([3.3, -2.7], 36.0);
+    let reference = [REF[0], REF[0]];
+    let detector = PhaseSingularities::try_new(grid, reference).unwrap();
+    let mut tracker = TipTracker::try_new(detector, 4.0).unwrap();
+    let tau = period / 4.0;
+    let v = |t: f64| rotating_spiral(&grid, t, centre, 0.0, period).0;
+    for k in 0..40 {
+        let t = tau + k as f64;
+        tracker.track(t, &v(t), &v(t - tau), None).unwrap();
+        let near: Vec<_> = tracker
+            .rows()
+            .iter()
+            .filter(|r| {
+                r.t == t && (r.position[0] - centre[0]).hypot(r.position[1] - centre[1]) < 1.0
+            })
+            .collect();
+        assert_eq!(near.len(), 1, "t = {t}");
+        let tip = near[0];
+        assert_eq!(tip.charge, -1);
+        let error = (tip.position[0] - centre[0]).hypot(tip.position[1] - centre[1]);
+        assert!(error < 0.2, "t = {t}: {error} h from the centre");
+    }
+}

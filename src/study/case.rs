@@ -102,6 +102,12 @@ impl CaseSettings {
                 reason: "shorter than half a mechanics interval ([coupling] mechanics_interval x [electrics] dt): the run would simulate nothing",
             });
         }
+        let delay = self.output.tip_delay_intervals(mechanics_dt)?;
+        crate::host::ensure_memory(
+            "[output] tip_delay: the delayed potential maps",
+            (delay as u64).saturating_mul(grid.len() as u64),
+            8,
+        )?;
         self.output.validate(grid)
     }
 
@@ -434,6 +440,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
             stepper.mechanics_grid(),
             stepper.ionic().recovery_state(),
             stepper.conduction(),
+            mechanics_dt,
         )?;
         measurements.start(&state.tissue)?;
         Ok(Self {

@@ -101,8 +101,17 @@ pub struct Output {
     /// id; also the largest separation of two tips that annihilate.
     pub tip_link_radius: f64,
     /// The phase reference point `[v*, w*]` of the tips: inside the loop an action
-    /// potential draws in the (potential, recovery state) plane.
+    /// potential draws in the (potential, recovery state) plane (with `tip_delay`, in
+    /// the (v, delayed v) plane: both coordinates potentials).
     pub tip_reference: [f64; 2],
+    /// The tips' second variable: `0` (default) the model's recovery state; `tau > 0`
+    /// the potential `tau` time units earlier, `v(t - tau)`, for models whose recovery
+    /// state does not loop around a point (Gray et al. 1998's time-delay embedding;
+    /// `tau` about a quarter of the rotation period). A whole number of mechanics
+    /// intervals; the tips are tracked from `t = tau` on. Left out of a serialised
+    /// configuration when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub tip_delay: f64,
     /// Pseudo-ECG electrodes `[x, y, z]`, `z > 0` the height above the sheet (`ecg.csv`,
     /// `ecg.png`; [`crate::measure::ecg`]); empty: no ECG.
     pub electrodes: Vec<[f64; 3]>,
@@ -123,6 +132,35 @@ pub struct Output {
 }
 
 impl Output {
+    /// [`Output::tip_delay`] in mechanics intervals of `mechanics_dt` (0: the tips pair
+    /// `v` with the recovery state).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `[output] tip_delay` if it is negative, not
+    /// finite, or not a whole number of intervals.
+    pub fn tip_delay_intervals(&self, mechanics_dt: f64) -> Result<usize> {
+        let tau = self.tip_delay;
+        let bad = |reason| Error::InvalidParameter {
+            name: "[output] tip_delay",
+            value: tau,
+            reason,
+        };
+        if !(tau >= 0.0 && tau.is_finite()) {
+            return Err(bad(
+                "must be finite and >= 0 (0: pair v with the recovery state)",
+            ));
+        }
+        let intervals = (tau / mechanics_dt).round();
+        if tau > 0.0
+            && (intervals < 1.0 || (tau / mechanics_dt - intervals).abs() > 1e-9 * intervals)
+        {
+            return Err(bad(
+                "must be a whole number of mechanics intervals ([coupling] mechanics_interval x [electrics] dt)",
+            ));
+        }
+        Ok(intervals as usize)
+    }
+
     /// Every probe finite and inside the electrical domain `grid` (`[x0, x0 + nx h) x
     /// [y0, y0 + ny h)`): a probe outside is a typo, not a periodic image.
     ///
@@ -181,6 +219,7 @@ impl Default for Output {
             tips: true,
             tip_link_radius: 5.0,
             tip_reference: PhaseSingularities::DEFAULT_REFERENCE,
+            tip_delay: 0.0,
             electrodes: vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]],
             ecg_every: 1,
             ecg_configuration: EcgConfiguration::Deformed,
@@ -278,21 +317,35 @@ impl Config {
 
     /// The configuration as a person would write it, for `cardiomech config
     /// --print-default`: every key, also those a serialised configuration leaves out at
-    /// their default (the two `precision` keys and `[electrics] kernel`); a comment per
+    /// their default (the two `precision` keys, `[electrics] kernel`, `[sac] reversal`,
+    /// `[output] tip_delay`); a comment per
     /// top-level table ([`TABLE_COMMENTS`]); short numbers (`1e-150`, shortest
     /// round-trip form); arrays inline. Parses back to the same configuration.
     pub fn to_toml_complete(&self) -> String {
         let mut table = toml::Table::try_from(self).expect("the configuration serialises to TOML");
+        let name = |n: &str| toml::Value::String(n.into());
         let implied = [
-            ("electrics", "kernel", self.electrics.kernel.name()),
-            ("electrics", "precision", self.electrics.precision.name()),
-            ("coupling", "precision", self.coupling.precision.name()),
+            ("electrics", "kernel", name(self.electrics.kernel.name())),
+            (
+                "electrics",
+                "precision",
+                name(self.electrics.precision.name()),
+            ),
+            (
+                "coupling",
+                "precision",
+                name(self.coupling.precision.name()),
+            ),
+            ("sac", "reversal", toml::Value::Float(self.sac.reversal)),
+            (
+                "output",
+                "tip_delay",
+                toml::Value::Float(self.output.tip_delay),
+            ),
         ];
         for (section, key, value) in implied {
             if let Some(toml::Value::Table(section)) = table.get_mut(section) {
-                section
-                    .entry(key)
-                    .or_insert_with(|| toml::Value::String(value.into()));
+                section.entry(key).or_insert(value);
             }
         }
         let mut text = String::new();
@@ -489,4 +542,9 @@ impl Resolution {
         config.mechanics.spacing = (mechanics_spacing / h) as usize;
         config
     }
+}
+
+/// Whether `x` is `0` (serde's `skip_serializing_if` of the keys left out at 0).
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }

@@ -155,7 +155,10 @@ pub fn run_case_observed(
     let file = out.join(RUN_CONFIG);
     if restart != Restart::Replace && file.exists() {
         let existing = std::fs::read_to_string(&file).map_err(|e| Error::io(&file, e))?;
-        if existing != text {
+        // the same configuration, however written: a file of an earlier version that
+        // lacks a key added since (at its default) is the same case
+        let same = Config::from_toml_str(&existing).is_ok_and(|c| c.to_toml_complete() == text);
+        if !same {
             return Err(another_case(&file));
         }
     }

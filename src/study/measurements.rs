@@ -2,6 +2,7 @@
 //! and the pseudo-ECG, as an observer that checkpoints what it holds, with their files
 //! and their part of `summary.json`.
 
+use std::collections::VecDeque;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -61,11 +62,94 @@ pub struct ActivationSummary {
     pub cv_across_fibre: Option<f64>,
 }
 
-/// The tip tracker and the ionic state it pairs with `v`.
+/// The tip tracker and the field it pairs with `v`.
 #[derive(Clone)]
 struct Tips {
     tracker: TipTracker,
-    recovery: usize,
+    pair: TipPair,
+}
+
+/// The second variable of the tips' phase (`[output] tip_delay`).
+#[derive(Clone)]
+enum TipPair {
+    /// The ionic state of this index.
+    Recovery(usize),
+    /// The potential `delay` samples earlier: the last `delay` samples' `v`, oldest
+    /// first (fewer until `delay` samples have passed).
+    DelayedV {
+        delay: usize,
+        /// Nodes of a map.
+        nodes: usize,
+        history: VecDeque<Vec<f64>>,
+    },
+}
+
+/// The checkpoint array of [`TipPair::DelayedV`]'s history, the maps one after the
+/// other.
+const DELAYED_V: &str = "tips_delayed_v";
+
+impl Tips {
+    /// Tracks the tips of the sample at time `t` (from `t = tau` on with a delay), then
+    /// remembers `v` for a delayed pair.
+    fn track(
+        &mut self,
+        tissue: &TissueState,
+        deform: Option<&dyn Fn([f64; 2]) -> [f64; 2]>,
+    ) -> Result<()> {
+        let (t, v) = (tissue.t(), tissue.v());
+        match &mut self.pair {
+            TipPair::Recovery(index) => {
+                let w = recovery_field(tissue, *index);
+                self.tracker.track(t, v, &w, deform)
+            }
+            TipPair::DelayedV { delay, history, .. } => {
+                let mut buffer = Vec::new();
+                if history.len() == *delay {
+                    buffer = history.pop_front().expect("a delay is at least one sample");
+                    self.tracker.track(t, v, &buffer, deform)?;
+                }
+                buffer.clear();
+                buffer.extend_from_slice(v);
+                history.push_back(buffer);
+                Ok(())
+            }
+        }
+    }
+
+    fn save(&self, chk: Checkpoint) -> Checkpoint {
+        let chk = self.tracker.save(chk);
+        match &self.pair {
+            TipPair::Recovery(_) => chk,
+            TipPair::DelayedV { history, .. } => {
+                chk.with_array(DELAYED_V, history.iter().flatten().copied().collect())
+            }
+        }
+    }
+
+    /// Restores what [`Tips::save`] stored; nothing is changed on error.
+    fn restore(&mut self, chk: &Checkpoint, path: &Path) -> Result<()> {
+        let mut pair = self.pair.clone();
+        if let TipPair::DelayedV {
+            delay,
+            nodes,
+            history,
+        } = &mut pair
+        {
+            let (delay, nodes) = (*delay, *nodes);
+            let data = chk.array(DELAYED_V)?;
+            if !data.len().is_multiple_of(nodes)
+                || data.len() > delay * nodes
+                || data.iter().any(|x| !x.is_finite())
+            {
+                return Err(Error::format(path, format!("damaged array {DELAYED_V}")));
+            }
+            *history = data.chunks(nodes).map(<[f64]>::to_vec).collect();
+        }
+        let mut tracker = self.tracker.clone();
+        tracker.restore(chk, path)?;
+        (self.tracker, self.pair) = (tracker, pair);
+        Ok(())
+    }
 }
 
 /// The pseudo-ECG, its cadence and configuration, and the prolongation of the
@@ -101,30 +185,39 @@ pub struct TipsSummary {
 
 impl Measurements {
     /// The measurements `output` asks for on the electrical `grid` with the mechanics
-    /// on `mechanics_grid`: tips of `v` and the ionic state `recovery`, the ECG with the
+    /// on `mechanics_grid`, sampled every `mechanics_dt`: tips of `v` and the ionic state
+    /// `recovery` (or `v` delayed by `[output] tip_delay`), the ECG with the
     /// conductivity and fibres of `conduction`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for invalid `[output]` keys; tips asked for a model
-    /// without a recovery state.
+    /// without a recovery state and without a delay.
     pub fn new(
         output: &Output,
         grid: &Grid,
         mechanics_grid: &Grid,
         recovery: Option<usize>,
         conduction: &DeformedConduction,
+        mechanics_dt: f64,
     ) -> Result<Self> {
         let tips = if output.tips {
-            let recovery = recovery.ok_or_else(|| {
-                Error::Config(
-                    "[output] tips = true needs an ionic model with a recovery state (set tips = false)"
-                        .into(),
-                )
-            })?;
+            let pair = match output.tip_delay_intervals(mechanics_dt)? {
+                0 => TipPair::Recovery(recovery.ok_or_else(|| {
+                    Error::Config(
+                        "[output] tips = true needs an ionic model with a recovery state, or a tip_delay (or set tips = false)"
+                            .into(),
+                    )
+                })?),
+                delay => TipPair::DelayedV {
+                    delay,
+                    nodes: grid.len(),
+                    history: VecDeque::with_capacity(delay),
+                },
+            };
             let detector = PhaseSingularities::try_new(*grid, output.tip_reference)?;
             Some(Tips {
                 tracker: TipTracker::try_new(detector, output.tip_link_radius)?,
-                recovery,
+                pair,
             })
         } else {
             None
@@ -165,8 +258,7 @@ impl Measurements {
     /// As the measurements' `track` and `record`.
     pub fn start(&mut self, tissue: &TissueState) -> Result<()> {
         if let Some(tips) = &mut self.tips {
-            let w = recovery_field(tissue, tips.recovery);
-            tips.tracker.track(tissue.t(), tissue.v(), &w, None)?;
+            tips.track(tissue, None)?;
         }
         if let Some(e) = &mut self.ecg {
             e.ecg.record(tissue.t(), tissue.v(), Placement::Reference)?;
@@ -251,7 +343,7 @@ impl Measurements {
     /// Adds the measurements' state to `chk`.
     pub fn save(&self, chk: Checkpoint) -> Checkpoint {
         let chk = match &self.tips {
-            Some(t) => t.tracker.save(chk),
+            Some(t) => t.save(chk),
             None => chk,
         };
         let chk = match &self.ecg {
@@ -272,7 +364,7 @@ impl Measurements {
     pub fn restored(&self, chk: &Checkpoint, path: &Path) -> Result<Self> {
         let mut tips = self.tips.clone();
         if let Some(t) = &mut tips {
-            t.tracker.restore(chk, path)?;
+            t.restore(chk, path)?;
         }
         let mut ecg = self.ecg.clone();
         if let Some(e) = &mut ecg {
@@ -314,14 +406,12 @@ impl Observer for Measurements {
     fn observe(&mut self, sample: &Sample<'_>) -> Result<()> {
         let tissue = &sample.state.tissue;
         if let Some(tips) = &mut self.tips {
-            let w = recovery_field(tissue, tips.recovery);
             let (coarse, u) = (sample.mechanics_grid, &sample.state.displacement);
             let deform = |p: [f64; 2]| {
                 let at = |c: usize| coarse.bilinear(p, |k| u[2 * k + c]);
                 [p[0] + at(0), p[1] + at(1)]
             };
-            tips.tracker
-                .track(tissue.t(), tissue.v(), &w, Some(&deform))?;
+            tips.track(tissue, Some(&deform))?;
         }
         if let Some(a) = &mut self.activation {
             a.times.record(tissue.t(), tissue.v())?;
