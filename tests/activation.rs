@@ -42,17 +42,32 @@ fn first_beat<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
     stepper: &mut TissueStepper<M, D>,
     t_end: f64,
 ) -> Vec<f64> {
+    activations(prerun, stepper, t_end, None).beats()[0].clone()
+}
+
+/// The activation times of [`first_beat`]'s run, each sample fed with `deformation`
+/// (the gradients kept).
+fn activations<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
+    prerun: &Prerun,
+    stepper: &mut TissueStepper<M, D>,
+    t_end: f64,
+    deformation: Option<&Deformation>,
+) -> ActivationTimes {
     let mut state = prerun
         .protocol
         .initial_state(&prerun.grid, stepper.model())
         .unwrap();
-    let mut times = ActivationTimes::try_new(prerun.grid, 0.5).unwrap();
+    let mut times = ActivationTimes::try_new(prerun.grid, 0.5)
+        .unwrap()
+        .with_gradients();
     times.record(0.0, state.v()).unwrap();
     for _ in 0..(t_end / prerun.dt).round() as usize {
         stepper.run(&mut state, 1, &NoSource).unwrap();
-        times.record(state.t(), state.v()).unwrap();
+        times
+            .record_deformed(state.t(), state.v(), deformation)
+            .unwrap();
     }
-    times.beats()[0].clone()
+    times
 }
 
 /// The mean reference speed of the first beat over the middle half of the strip, from
@@ -155,8 +170,14 @@ fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deforme
         prerun.dt,
     )
     .unwrap();
-    let times = first_beat(&prerun, &mut stretched, 50.0);
+    let recorded = activations(&prerun, &mut stretched, 50.0, Some(&stretch));
+    let times = recorded.beats()[0].clone();
     let (c_spatial, _) = speeds(&prerun, Direction::X, &times, Some(&stretch));
+    // the gradients kept with the activations give the same deformed field, bit for bit
+    let (from_activations, _) = recorded.deformed_velocity(0, 5.0).unwrap().unwrap();
+    let (from_stretch, _) = conduction_velocity(&prerun.grid, &times, Some(&stretch), 5.0).unwrap();
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&from_activations), bits(&from_stretch));
     let (c_reference, _) = speeds(&prerun, Direction::X, &times, None);
     // the spatial speed is lambda times the reference one, exactly (the same times)
     assert!((c_spatial / c_reference / lambda - 1.0).abs() < 1e-9);

@@ -134,7 +134,10 @@ fn a_folder_of_another_case_is_refused_unless_forced() {
     let same = output(&mut cli(&["run"], &config, &out, &init));
     assert!(same.status.success(), "{}", stderr(&same));
     assert_eq!(std::fs::read(out.join("cmax.csv")).unwrap(), cmax);
-    assert_eq!(std::fs::read_to_string(out.join("config.toml")).unwrap(), written);
+    assert_eq!(
+        std::fs::read_to_string(out.join("config.toml")).unwrap(),
+        written
+    );
     let forced = output(&mut cli(
         &["run", "--beta", "0.2", "--force"],
         &config,

@@ -231,3 +231,59 @@ fn the_delayed_potential_pairs_each_map_with_the_one_tau_earlier() {
         recovery.recorder().probe_rows()
     );
 }
+
+/// The deformed-configuration conduction velocity of a run (`cv_deformed.npy`,
+/// `cv_*_fibre_deformed`) takes each node's `F` of its activation: on the rigid tissue
+/// (`F = I` exactly) it is the reference one bit for bit; on a contracting tissue it
+/// differs from it where the tissue has moved.
+#[test]
+fn a_run_records_the_deformed_conduction_velocity() {
+    let mut config = rigid(80.0);
+    config.output.activation = true;
+    let rigid_run = simulate(&config);
+    let times = rigid_run.measurements().activation().unwrap();
+    assert!(!times.beats().is_empty());
+    for beat in 0..times.beats().len() {
+        let grid = times.grid();
+        let (reference, _) = cardiomech::measure::activation::conduction_velocity(
+            grid,
+            &times.beats()[beat],
+            None,
+            cardiomech::study::CV_MAX_DELAY,
+        )
+        .unwrap();
+        let (deformed, _) = times
+            .deformed_velocity(beat, cardiomech::study::CV_MAX_DELAY)
+            .unwrap()
+            .unwrap();
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&deformed), bits(&reference), "beat {beat}");
+    }
+    let summary = rigid_run.summary().activation.clone().unwrap();
+    assert_eq!(summary.cv_along_fibre_deformed, summary.cv_along_fibre);
+    assert!(summary.cv_along_fibre.is_some());
+    config.set_beta(0.3).unwrap();
+    let contracting = simulate(&config);
+    let times = contracting.measurements().activation().unwrap();
+    let last = times.beats().len() - 1;
+    let (reference, _) = cardiomech::measure::activation::conduction_velocity(
+        times.grid(),
+        &times.beats()[last],
+        None,
+        cardiomech::study::CV_MAX_DELAY,
+    )
+    .unwrap();
+    let (deformed, _) = times
+        .deformed_velocity(last, cardiomech::study::CV_MAX_DELAY)
+        .unwrap()
+        .unwrap();
+    let differ = reference
+        .iter()
+        .zip(&deformed)
+        .filter(|(a, b)| a.is_finite() && b.is_finite() && (*a - *b).abs() > 1e-6 * a.abs())
+        .count();
+    assert!(
+        differ > 0,
+        "the contracted tissue conducts at another speed in space"
+    );
+}

@@ -302,6 +302,7 @@ fn assert_same_outputs(a: &Path, b: &Path) {
         "ecg.png",
         "activation.npy",
         "cv.npy",
+        "cv_deformed.npy",
         "activation.png",
     ] {
         assert!(a.contains_key(name), "{name} missing");

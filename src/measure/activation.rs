@@ -23,6 +23,10 @@ use crate::grid::Grid;
 use crate::io::Checkpoint;
 use crate::transfer::Deformation;
 
+/// The conduction velocity of a beat at every node (`NaN` where undefined) and the
+/// unit propagation directions (reference configuration).
+pub type VelocityField = (Vec<f64>, Vec<[f64; 2]>);
+
 /// The activation times of every node, beat by beat, fed map by map (plan once).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ActivationTimes {
@@ -34,6 +38,10 @@ pub struct ActivationTimes {
     beats: Vec<Vec<f64>>,
     /// Activations of each node so far.
     counts: Vec<u32>,
+    /// With [`ActivationTimes::with_gradients`]: `gradients[k][4 node..4 node + 4]`, the
+    /// deformation gradient `(F11, F12, F21, F22)` at the node when it had its `k`-th
+    /// activation (the sample's; `NaN`: not yet, or fed without one).
+    gradients: Option<Vec<Vec<f64>>>,
 }
 
 impl ActivationTimes {
@@ -50,7 +58,16 @@ impl ActivationTimes {
             previous: grid.zeros(),
             beats: Vec::new(),
             counts: vec![0; grid.len()],
+            gradients: None,
         })
+    }
+
+    /// Also keeps the deformation gradient of every activation, for the speed in the
+    /// deformed configuration ([`ActivationTimes::deformed_velocity`]): four more maps
+    /// per beat.
+    pub fn with_gradients(mut self) -> Self {
+        self.gradients = Some(Vec::new());
+        self
     }
 
     /// The grid of the maps.
@@ -64,7 +81,30 @@ impl ActivationTimes {
     /// [`Error::ShapeMismatch`] if `v` does not fit the grid; [`Error::InvalidParameter`]
     /// if `t` is not finite or does not increase.
     pub fn record(&mut self, t: f64, v: &[f64]) -> Result<()> {
+        self.record_deformed(t, v, None)
+    }
+
+    /// [`ActivationTimes::record`] of a sample whose deformation gradient at the nodes
+    /// is `deformation` (kept with each activation it sees, if
+    /// [`ActivationTimes::with_gradients`]).
+    ///
+    /// # Errors
+    /// As [`ActivationTimes::record`]; [`Error::ShapeMismatch`] for a deformation of
+    /// another grid.
+    pub fn record_deformed(
+        &mut self,
+        t: f64,
+        v: &[f64],
+        deformation: Option<&Deformation>,
+    ) -> Result<()> {
         self.grid.check_len("potential map", v)?;
+        if let Some(d) = deformation.filter(|d| d.grid() != &self.grid) {
+            return Err(Error::ShapeMismatch {
+                what: "deformation of the activation times",
+                expected: format!("{:?}", self.grid),
+                found: format!("{:?}", d.grid()),
+            });
+        }
         ensure_finite("sample time", t)?;
         if let Some(t0) = self.last {
             if t <= t0 {
@@ -82,6 +122,20 @@ impl ActivationTimes {
                     }
                     self.beats[beat][node] = t0 + s * (t - t0);
                     self.counts[node] += 1;
+                    if let Some(gradients) = &mut self.gradients {
+                        if beat == gradients.len() {
+                            gradients.push(vec![f64::NAN; 4 * v.len()]);
+                        }
+                        if let Some(d) = deformation {
+                            let f = d.at(node);
+                            gradients[beat][4 * node..4 * node + 4].copy_from_slice(&[
+                                f[(0, 0)],
+                                f[(0, 1)],
+                                f[(1, 0)],
+                                f[(1, 1)],
+                            ]);
+                        }
+                    }
                 }
             }
         }
@@ -95,6 +149,20 @@ impl ActivationTimes {
         &self.beats
     }
 
+    /// The speed of beat `beat` in the deformed configuration, `1 / |F^-T Grad T|` with
+    /// each node's `F` of its activation, and the propagation directions (as
+    /// [`conduction_velocity`]); `None` without [`ActivationTimes::with_gradients`] or
+    /// past the last beat.
+    pub fn deformed_velocity(
+        &self,
+        beat: usize,
+        max_delay: f64,
+    ) -> Option<Result<VelocityField>> {
+        let (times, f) = (self.beats.get(beat)?, self.gradients.as_ref()?.get(beat)?);
+        let at = |k: usize| Mat2::new(f[4 * k], f[4 * k + 1], f[4 * k + 2], f[4 * k + 3]);
+        Some(velocity(&self.grid, times, Some(&at), max_delay))
+    }
+
     /// The fraction of nodes activated at least once.
     pub fn activated_fraction(&self) -> f64 {
         self.counts.iter().filter(|&&c| c > 0).count() as f64 / self.counts.len() as f64
@@ -103,13 +171,18 @@ impl ActivationTimes {
     /// Adds the state to `chk` (arrays `activation_beats`, `activation_counts`,
     /// `activation_previous`, `activation_last`).
     pub fn save(&self, chk: Checkpoint) -> Checkpoint {
-        chk.with_array(arrays::BEATS, self.beats.concat())
+        let chk = chk
+            .with_array(arrays::BEATS, self.beats.concat())
             .with_array(
                 arrays::COUNTS,
                 self.counts.iter().map(|&c| f64::from(c)).collect(),
             )
             .with_array(arrays::PREVIOUS, self.previous.clone())
-            .with_array(arrays::LAST, self.last.into_iter().collect())
+            .with_array(arrays::LAST, self.last.into_iter().collect());
+        match &self.gradients {
+            Some(g) => chk.with_array(arrays::GRADIENTS, g.concat()),
+            None => chk,
+        }
     }
 
     /// Restores what [`ActivationTimes::save`] stored in `chk` (read from `path`).
@@ -134,6 +207,14 @@ impl ActivationTimes {
         if beats.len() != max * n || last.len() > 1 {
             return Err(Error::format(path, "activation arrays do not fit together"));
         }
+        let gradients = match &self.gradients {
+            Some(_) => {
+                let g = chk.array_of_len(arrays::GRADIENTS, 4 * max * n)?;
+                Some(g.chunks(4 * n).map(<[f64]>::to_vec).collect())
+            }
+            None => None,
+        };
+        self.gradients = gradients;
         self.beats = beats.chunks(n).map(<[f64]>::to_vec).collect();
         self.counts = counts;
         self.previous = previous.to_vec();
@@ -152,6 +233,9 @@ pub mod arrays {
     pub const PREVIOUS: &str = "activation_previous";
     /// Its time (empty before the first map).
     pub const LAST: &str = "activation_last";
+    /// The deformation gradients of the activations, beat by beat (with
+    /// [`super::ActivationTimes::with_gradients`]).
+    pub const GRADIENTS: &str = "activation_gradients";
 }
 
 /// The conduction velocity of one beat at every node (`NaN` where it is not defined:
@@ -171,9 +255,7 @@ pub fn conduction_velocity(
     times: &[f64],
     deformation: Option<&Deformation>,
     max_delay: f64,
-) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
-    grid.check_len("activation map", times)?;
-    ensure_positive("max_delay", max_delay)?;
+) -> Result<VelocityField> {
     if let Some(d) = deformation {
         if d.grid() != grid {
             return Err(Error::ShapeMismatch {
@@ -183,6 +265,24 @@ pub fn conduction_velocity(
             });
         }
     }
+    let at = deformation.map(|d| move |k: usize| d.at(k));
+    velocity(
+        grid,
+        times,
+        at.as_ref().map(|f| f as &dyn Fn(usize) -> Mat2),
+        max_delay,
+    )
+}
+
+/// [`conduction_velocity`] with the deformation gradient of node `k` given by `f(k)`.
+fn velocity(
+    grid: &Grid,
+    times: &[f64],
+    f: Option<&dyn Fn(usize) -> Mat2>,
+    max_delay: f64,
+) -> Result<VelocityField> {
+    grid.check_len("activation map", times)?;
+    ensure_positive("max_delay", max_delay)?;
     let mut speed = vec![f64::NAN; grid.len()];
     let mut direction = vec![[f64::NAN; 2]; grid.len()];
     for j in 0..grid.ny() {
@@ -208,8 +308,8 @@ pub fn conduction_velocity(
                 continue;
             }
             direction[k] = [grad.x / norm, grad.y / norm];
-            let spatial = match deformation {
-                Some(d) => spatial_gradient(&d.at(k), &grad),
+            let spatial = match f {
+                Some(f) => spatial_gradient(&f(k), &grad),
                 None => grad,
             };
             speed[k] = 1.0 / spatial.norm();

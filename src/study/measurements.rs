@@ -60,6 +60,12 @@ pub struct ActivationSummary {
     pub cv_along_fibre: Option<f64>,
     /// Likewise across the fibre.
     pub cv_across_fibre: Option<f64>,
+    /// [`ActivationSummary::cv_along_fibre`] in the deformed configuration (the speed
+    /// in space, `1 / |F^-T Grad T|` with the `F` of each node's activation; along the
+    /// reference fibre).
+    pub cv_along_fibre_deformed: Option<f64>,
+    /// Likewise across the fibre.
+    pub cv_across_fibre_deformed: Option<f64>,
 }
 
 /// The tip tracker and the field it pairs with `v`.
@@ -240,7 +246,7 @@ impl Measurements {
         };
         let activation = output.activation.then(|| -> Result<Activation> {
             Ok(Activation {
-                times: ActivationTimes::try_new(*grid, DEFAULT_LEVEL)?,
+                times: ActivationTimes::try_new(*grid, DEFAULT_LEVEL)?.with_gradients(),
                 fibres: conduction.fibres().clone(),
             })
         });
@@ -293,25 +299,39 @@ impl Measurements {
             return Ok(None);
         };
         let (times, fibres) = (&a.times, &a.fibres);
-        let (mut along, mut across) = (None, None);
-        if let Some(first) = times.beats().first() {
-            let (speed, direction) = conduction_velocity(times.grid(), first, None, CV_MAX_DELAY)?;
-            let fibre = |k: usize| {
-                let n = fibres.at(k);
-                [n.x, n.y]
-            };
-            along = mean_velocity_along(&speed, &direction, fibre, CV_ANGLE_TOLERANCE);
-            let normal = |k: usize| {
-                let [x, y] = fibre(k);
-                [-y, x]
-            };
-            across = mean_velocity_along(&speed, &direction, normal, CV_ANGLE_TOLERANCE);
-        }
+        let fibre = |k: usize| {
+            let n = fibres.at(k);
+            [n.x, n.y]
+        };
+        let normal = |k: usize| {
+            let [x, y] = fibre(k);
+            [-y, x]
+        };
+        let along_and_across = |(speed, direction): (Vec<f64>, Vec<[f64; 2]>)| {
+            (
+                mean_velocity_along(&speed, &direction, fibre, CV_ANGLE_TOLERANCE),
+                mean_velocity_along(&speed, &direction, normal, CV_ANGLE_TOLERANCE),
+            )
+        };
+        let reference = match times.beats().first() {
+            Some(first) => Some(conduction_velocity(
+                times.grid(),
+                first,
+                None,
+                CV_MAX_DELAY,
+            )?),
+            None => None,
+        };
+        let (along, across) = reference.map_or((None, None), along_and_across);
+        let deformed = times.deformed_velocity(0, CV_MAX_DELAY).transpose()?;
+        let (along_deformed, across_deformed) = deformed.map_or((None, None), along_and_across);
         Ok(Some(ActivationSummary {
             beats: times.beats().len(),
             activated_fraction: times.activated_fraction(),
             cv_along_fibre: along,
             cv_across_fibre: across,
+            cv_along_fibre_deformed: along_deformed,
+            cv_across_fibre_deformed: across_deformed,
         }))
     }
 
@@ -383,8 +403,8 @@ impl Measurements {
 
     /// Writes the files of the measurements into `out`: `tips.csv`, `tip_events.csv`
     /// and `tips.png` (the trajectories over the final `v`), `ecg.csv` and `ecg.png`,
-    /// `activation.npy` and `cv.npy` (beats x ny x nx, `NaN` where undefined; the speed
-    /// in the reference configuration) and `activation.png` (the first beat).
+    /// `activation.npy`, `cv.npy` and `cv_deformed.npy` (beats x ny x nx, `NaN` where
+    /// undefined; the speed in the reference and in the deformed configuration) and `activation.png` (the first beat).
     ///
     /// # Errors
     /// I/O and drawing errors.
@@ -414,7 +434,8 @@ impl Observer for Measurements {
             tips.track(tissue, Some(&deform))?;
         }
         if let Some(a) = &mut self.activation {
-            a.times.record(tissue.t(), tissue.v())?;
+            a.times
+                .record_deformed(tissue.t(), tissue.v(), Some(sample.deformation))?;
         }
         if let Some(e) = &mut self.ecg {
             if sample.state.intervals.is_multiple_of(e.every) {
@@ -565,7 +586,8 @@ fn write_ecg(out: &Path, ecg: &PseudoEcg) -> Result<()> {
     )
 }
 
-/// `activation.npy`, `cv.npy` and `activation.png`.
+/// `activation.npy`, `cv.npy` (reference configuration), `cv_deformed.npy` (deformed)
+/// and `activation.png`.
 fn write_activation(out: &Path, times: &ActivationTimes) -> Result<()> {
     let grid = *times.grid();
     let shape = [times.beats().len(), grid.ny(), grid.nx()];
@@ -576,6 +598,11 @@ fn write_activation(out: &Path, times: &ActivationTimes) -> Result<()> {
         .map(|beat| conduction_velocity(&grid, beat, None, CV_MAX_DELAY).map(|c| c.0))
         .collect::<Result<Vec<_>>>()?;
     io::npy::write(out.join("cv.npy"), &shape, &speeds.concat())?;
+    let deformed = (0..times.beats().len())
+        .filter_map(|beat| times.deformed_velocity(beat, CV_MAX_DELAY))
+        .map(|c| c.map(|c| c.0))
+        .collect::<Result<Vec<_>>>()?;
+    io::npy::write(out.join("cv_deformed.npy"), &shape, &deformed.concat())?;
     match times.beats().first() {
         Some(first) => io::heat_map(
             out.join("activation.png"),
