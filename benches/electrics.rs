@@ -16,6 +16,10 @@
 //!   picks on this CPU: the rigid 200² step (`-run50`) in `f64` and `f32` and the
 //!   kernel alone on a 200-cell row (a row of the paper's grid).
 //!
+//! - `ionic_models`: every model of `ionic` (Aliev–Panfilov's `auto` kernel, one
+//!   parameter set of each other model) stepped over a 4096-cell row, `f64`, with each
+//!   scheme it supports: the cost of a cell-step per model, for choosing one.
+//!
 //! The ids without a kernel name run the kernel `auto` picks; the bench prints the CPU
 //! and that kernel first (`cardiomech::host::Cpu`).
 //!
@@ -31,7 +35,10 @@ use cardiomech::electrics::protocol::Prerun;
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::fd::{DiffusionOperator, TensorDiffusion};
 use cardiomech::host::Cpu;
-use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
+use cardiomech::ionic::{
+    AlievPanfilov, BuenoOrovio, FentonKarma, IonicModel, Kernel, LuoRudy1991, MitchellSchaeffer,
+    Scheme,
+};
 use cardiomech::{Grid, Real};
 use criterion::measurement::WallTime;
 use criterion::{
@@ -300,9 +307,52 @@ fn row_kernel<T: Real>(group: &mut BenchmarkGroup<'_, WallTime>, kernel: Kernel)
 
 // criterion's HTML plots need plotters backends this crate does not enable (it builds
 // plotters with the bitmap backend only), so plots are off; the numbers are printed.
+/// One model stepped over a 4096-cell row with `scheme` and time step `dt` (its units):
+/// `v` spread from rest over 1.1 times its firing amplitude, the states from rest and
+/// updated in place, no source.
+fn model_row<M: IonicModel<f64>>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    model: &M,
+    scheme: Scheme,
+    dt: f64,
+) {
+    let n = 4096;
+    let (rest, states) = model.resting_state();
+    let amplitude = model.firing_amplitude();
+    let v: Vec<f64> = (0..n)
+        .map(|i| rest + 1.1 * amplitude * i as f64 / n as f64)
+        .collect();
+    let mut states: Vec<f64> = (0..n).flat_map(|_| states.iter().copied()).collect();
+    let (source, mut v_new) = (vec![0.0; n], vec![0.0; n]);
+    group.throughput(Throughput::Elements(n as u64));
+    let id = format!("{}/{}", model.name(), scheme.name());
+    group.bench_function(id, |b| {
+        b.iter(|| model.step(scheme, dt, black_box(&v), &source, &mut states, &mut v_new))
+    });
+}
+
+fn ionic_models(c: &mut Criterion) {
+    let mut group = c.benchmark_group("ionic_models");
+    let ap = AlievPanfilov::default().with_kernel(Kernel::Auto.resolve());
+    model_row(&mut group, &ap, Scheme::SemiImplicit, 0.02);
+    model_row(&mut group, &ap, Scheme::ExplicitEuler, 0.02);
+    // the ms models at a time step of 0.01 ms, within every one's stability limit
+    let ms = MitchellSchaeffer::default();
+    let fk = FentonKarma::BEELER_REUTER;
+    let bocf = BuenoOrovio::EPI;
+    let lr = LuoRudy1991::default();
+    for scheme in [Scheme::ExplicitEuler, Scheme::RushLarsen] {
+        model_row(&mut group, &ms, scheme, 0.01);
+        model_row(&mut group, &fk, scheme, 0.01);
+        model_row(&mut group, &bocf, scheme, 0.01);
+        model_row(&mut group, &lr, scheme, 0.01);
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = rigid_step, tensor_step, ap_kernel, kernel_variants
+    targets = rigid_step, tensor_step, ap_kernel, kernel_variants, ionic_models
 }
 criterion_main!(benches);

@@ -153,11 +153,7 @@ impl ActivationTimes {
     /// each node's `F` of its activation, and the propagation directions (as
     /// [`conduction_velocity`]); `None` without [`ActivationTimes::with_gradients`] or
     /// past the last beat.
-    pub fn deformed_velocity(
-        &self,
-        beat: usize,
-        max_delay: f64,
-    ) -> Option<Result<VelocityField>> {
+    pub fn deformed_velocity(&self, beat: usize, max_delay: f64) -> Option<Result<VelocityField>> {
         let (times, f) = (self.beats.get(beat)?, self.gradients.as_ref()?.get(beat)?);
         let at = |k: usize| Mat2::new(f[4 * k], f[4 * k + 1], f[4 * k + 2], f[4 * k + 3]);
         Some(velocity(&self.grid, times, Some(&at), max_delay))
