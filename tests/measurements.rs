@@ -238,25 +238,27 @@ fn the_delayed_potential_pairs_each_map_with_the_one_tau_earlier() {
 /// differs from it where the tissue has moved.
 #[test]
 fn a_run_records_the_deformed_conduction_velocity() {
+    use cardiomech::measure::activation::conduction_velocity;
+    use cardiomech::study::CV_MAX_DELAY;
+    // the reference and the deformed speed of one beat of a run
+    let speeds = |simulation: &Simulation, beat: usize| {
+        let times = simulation.measurements().activation().unwrap();
+        let beats = &times.beats()[beat];
+        let reference = conduction_velocity(times.grid(), beats, None, CV_MAX_DELAY).unwrap();
+        let deformed = times
+            .deformed_velocity(beat, CV_MAX_DELAY)
+            .unwrap()
+            .unwrap();
+        (reference.0, deformed.0)
+    };
     let mut config = rigid(80.0);
     config.output.activation = true;
     let rigid_run = simulate(&config);
-    let times = rigid_run.measurements().activation().unwrap();
-    assert!(!times.beats().is_empty());
-    for beat in 0..times.beats().len() {
-        let grid = times.grid();
-        let (reference, _) = cardiomech::measure::activation::conduction_velocity(
-            grid,
-            &times.beats()[beat],
-            None,
-            cardiomech::study::CV_MAX_DELAY,
-        )
-        .unwrap();
-        let (deformed, _) = times
-            .deformed_velocity(beat, cardiomech::study::CV_MAX_DELAY)
-            .unwrap()
-            .unwrap();
-        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let beats = rigid_run.measurements().activation().unwrap().beats().len();
+    assert!(beats > 0);
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for beat in 0..beats {
+        let (reference, deformed) = speeds(&rigid_run, beat);
         assert_eq!(bits(&deformed), bits(&reference), "beat {beat}");
     }
     let summary = rigid_run.summary().activation.clone().unwrap();
@@ -264,19 +266,14 @@ fn a_run_records_the_deformed_conduction_velocity() {
     assert!(summary.cv_along_fibre.is_some());
     config.set_beta(0.3).unwrap();
     let contracting = simulate(&config);
-    let times = contracting.measurements().activation().unwrap();
-    let last = times.beats().len() - 1;
-    let (reference, _) = cardiomech::measure::activation::conduction_velocity(
-        times.grid(),
-        &times.beats()[last],
-        None,
-        cardiomech::study::CV_MAX_DELAY,
-    )
-    .unwrap();
-    let (deformed, _) = times
-        .deformed_velocity(last, cardiomech::study::CV_MAX_DELAY)
+    let last = contracting
+        .measurements()
+        .activation()
         .unwrap()
-        .unwrap();
+        .beats()
+        .len()
+        - 1;
+    let (reference, deformed) = speeds(&contracting, last);
     let differ = reference
         .iter()
         .zip(&deformed)

@@ -12,7 +12,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pytest
@@ -154,25 +154,31 @@ def test_sigint_stops_between_intervals(small: cardiomech.Config, init_dir: Path
         signal.signal(signal.SIGINT, previous)
 
 
+def interrupter(calls: list[int], at: int = 5) -> Callable[[int, int], None]:
+    """A progress callback that records the intervals done and sends this process a
+    SIGINT at interval `at`."""
+
+    def progress(done: int, total: int) -> None:
+        calls.append(done)
+        if done == at:
+            os.kill(os.getpid(), signal.SIGINT)
+            # the run goes on in a worker; the waiting caller sees the signal within
+            # its poll (20 ms): give it that time, as a slower interval would
+            time.sleep(0.2)
+
+    return progress
+
+
 def test_sigint_in_a_run_leaves_a_checkpoint_where_it_stopped(
     small: cardiomech.Config, init_dir: Path, tmp_path: Path
 ) -> None:
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signals reach the main thread only")
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    calls: list[int] = []
     try:
-        calls: list[int] = []
-
-        def interrupt_at_5(done: int, total: int) -> None:
-            calls.append(done)
-            if done == 5:
-                os.kill(os.getpid(), signal.SIGINT)
-            # the run goes on in a worker; the waiting caller sees the signal within
-            # its poll (20 ms): give it that time, as a slower interval would
-            time.sleep(0.2)
-
         with pytest.raises(KeyboardInterrupt):
-            cardiomech.run(small, out=tmp_path / "cut", init=init_dir, progress=interrupt_at_5)
+            cardiomech.run(small, out=tmp_path / "cut", init=init_dir, progress=interrupter(calls))
     finally:
         signal.signal(signal.SIGINT, previous)
     stopped = read(tmp_path / "cut" / "checkpoint.chk")[0]["step"]
@@ -189,17 +195,8 @@ def interrupted_then_continued(small: cardiomech.Config, init_dir: Path) -> None
     advancing the rest gives the uninterrupted state."""
     sim = cardiomech.Simulation(small, init=init_dir)
     calls: list[int] = []
-
-    def interrupt_at_5(done: int, total: int) -> None:
-        calls.append(done)
-        if done == 5:
-            os.kill(os.getpid(), signal.SIGINT)
-            # the run goes on in a worker; the waiting caller sees the signal within
-            # its poll (20 ms): give it that time, as a slower interval would
-            time.sleep(0.2)
-
     with pytest.raises(KeyboardInterrupt):
-        sim.advance(60.0, progress=interrupt_at_5)
+        sim.advance(60.0, progress=interrupter(calls))
     stopped = sim.intervals
     assert 5 <= stopped < 60 and calls[-1] == stopped
     sim.advance(float(60 - stopped))
