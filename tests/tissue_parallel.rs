@@ -105,6 +105,14 @@ fn any_thread_count_and_band_layout_gives_the_serial_loop_bit_for_bit() {
         let grid = Grid::try_new(nx, ny, 1.0, [-(nx as f64) / 2.0, -(ny as f64) / 2.0]).unwrap();
         let source = Varying { nx, omega: 0.3 };
         let s0 = start(&grid);
+        let layouts: Vec<_> = (1..=4)
+            .map(|threads| in_pool(threads, || stepper(grid).band_layout()))
+            .collect();
+        if nx == 512 {
+            assert_eq!((layouts[0], layouts[1]), ((16, 4), (8, 8)), "{layouts:?}");
+        } else {
+            assert!(layouts.iter().all(|&l| l == (40, 1)), "{layouts:?}");
+        }
         for n in [1, 2, 37] {
             let reference = serial_reference(&grid, &s0, n, &source);
             assert!(reference.v().iter().any(|&v| v > 0.5), "a wave is present");
