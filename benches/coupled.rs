@@ -38,7 +38,7 @@ fn mechanics_interval(c: &mut Criterion) {
         .run(&mut state, 5, &mut [])
         .expect("five coupled intervals");
     let mut rigid = config
-        .electrics
+        .tissue
         .paper_stepper_in::<f64>()
         .expect("rigid stepper");
     let steps = config.coupling.mechanics_interval;

@@ -31,8 +31,8 @@
 use std::hint::black_box;
 
 use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
-use cardiomech::electrics::protocol::Prerun;
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
+use cardiomech::electrics::{Prerun, Tissue};
 use cardiomech::fd::{DiffusionOperator, TensorDiffusion};
 use cardiomech::host::Cpu;
 use cardiomech::ionic::{
@@ -74,14 +74,17 @@ fn rigid_step(c: &mut Criterion) {
                 continue;
             }
             let half = n as f64 / 2.0;
-            let prerun = Prerun {
+            let tissue = Tissue {
                 grid: Grid::try_new(n, n, 1.0, [-half, -half]).unwrap(),
                 scheme,
+                ..Tissue::default()
+            };
+            let prerun = Prerun {
                 t_end: 40.0,
                 ..Prerun::default()
             };
-            let mut state = prerun.run_paper_in::<f64>().unwrap();
-            let mut stepper = prerun.paper_stepper_in::<f64>().unwrap();
+            let mut state = prerun.run_paper_in::<f64>(&tissue).unwrap();
+            let mut stepper = tissue.paper_stepper_in::<f64>().unwrap();
             group.throughput(Throughput::Elements((n * n) as u64));
             if scheme == Scheme::SemiImplicit && n == 200 {
                 let mut state = state.to_precision::<f32>().unwrap();
@@ -139,13 +142,16 @@ fn pulled_back(f: [f64; 4]) -> (f64, f64, f64) {
 fn tensor_step(c: &mut Criterion) {
     let n = 200;
     let half = n as f64 / 2.0;
-    let prerun = Prerun {
+    let tissue = Tissue {
         grid: Grid::try_new(n, n, 1.0, [-half, -half]).unwrap(),
+        ..Tissue::default()
+    };
+    let prerun = Prerun {
         t_end: 40.0,
         ..Prerun::default()
     };
-    let grid = prerun.grid;
-    let mut state = prerun.run_paper_in::<f64>().unwrap();
+    let grid = tissue.grid;
+    let mut state = prerun.run_paper_in::<f64>(&tissue).unwrap();
     let f: Vec<[f64; 4]> = (0..grid.len())
         .map(|c| {
             let (i, j) = grid.ij(c);
@@ -260,16 +266,19 @@ fn kernel_variants(c: &mut Criterion) {
         cpu.describe(),
         Kernel::Auto.resolve()
     );
-    let prerun = Prerun {
+    let tissue = Tissue {
         grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
+        ..Tissue::default()
+    };
+    let prerun = Prerun {
         t_end: 40.0,
         ..Prerun::default()
     };
-    let state = prerun.run_paper_in::<f64>().unwrap();
+    let state = prerun.run_paper_in::<f64>(&tissue).unwrap();
     let mut group = c.benchmark_group("kernel_variants");
     for kernel in [Kernel::DivisionFree, Kernel::Divide] {
-        let config = Prerun { kernel, ..prerun };
-        let mut stepper = config.paper_stepper_in::<f64>().unwrap();
+        let tissue = Tissue { kernel, ..tissue };
+        let mut stepper = tissue.paper_stepper_in::<f64>().unwrap();
         let mut s = state.clone();
         bench_run(
             &mut group,
@@ -278,7 +287,7 @@ fn kernel_variants(c: &mut Criterion) {
             &mut s,
             &NoSource,
         );
-        let mut stepper = config.paper_stepper_in::<f32>().unwrap();
+        let mut stepper = tissue.paper_stepper_in::<f32>().unwrap();
         let mut s = state.to_precision::<f32>().unwrap();
         bench_run(
             &mut group,

@@ -109,10 +109,10 @@ fn main() -> Result<()> {
     // the same energy in a coupled run of the configuration's tissue, through the
     // library's case: recording, checkpoint and resume, pictures, VTK, summary
     let mut config = Config::default();
-    config.electrics.grid = Grid::try_new(64, 64, 2.0, [-64.0, -64.0])?;
+    config.tissue.grid = Grid::try_new(64, 64, 2.0, [-64.0, -64.0])?;
     config.coupling.t_end = 100.0;
     let init = study::prerun_state(&config)?;
-    let model = AlievPanfilov::default().configured_in::<f64>(config.electrics.kernel);
+    let model = AlievPanfilov::default().configured_in::<f64>(config.tissue.kernel);
     let law = LinearActivation {
         beta: config.beta(),
     };

@@ -182,8 +182,8 @@ mod tests {
     #[test]
     fn memory_estimates_beyond_the_machine_are_refused() {
         assert!(ensure_memory("small", 1000, 100).is_ok());
-        let e = ensure_memory("[electrics.grid] nx x ny", u64::MAX / 2, 1024).unwrap_err();
-        assert!(e.to_string().contains("[electrics.grid] nx x ny"), "{e}");
+        let e = ensure_memory("[tissue.grid] nx x ny", u64::MAX / 2, 1024).unwrap_err();
+        assert!(e.to_string().contains("[tissue.grid] nx x ny"), "{e}");
         if let Some(available) = available_memory() {
             assert!(available > 0);
             assert!(ensure_memory("job", available / 8 + 1, 8).is_err());

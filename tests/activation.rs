@@ -4,7 +4,8 @@
 mod common;
 
 use cardiomech::conduction::{Conductivity, DeformedConduction, FibreField};
-use cardiomech::electrics::protocol::{Direction, PlaneWave, Prerun, Protocol};
+use cardiomech::electrics::protocol::{Direction, PlaneWave, Protocol};
+use cardiomech::electrics::Tissue;
 use cardiomech::electrics::{NoSource, TissueStepper};
 use cardiomech::fd::DiffusionOperator;
 use cardiomech::grid::Grid;
@@ -18,27 +19,35 @@ const LENGTH: f64 = 64.0;
 
 /// A strip 4 nodes across, `LENGTH` along `along`, spacing `h`, with the paper's
 /// Aliev–Panfilov model and `D = diag(2, 1)`, and a stable time step `dt = 0.02 h^2`.
-fn strip(along: Direction, h: f64) -> Prerun {
+fn strip(along: Direction, h: f64) -> Strip {
     let n = (LENGTH / h).round() as usize;
     let (nx, ny) = match along {
         Direction::X => (n, 4),
         Direction::Y => (4, n),
     };
-    Prerun {
-        grid: Grid::try_new(nx, ny, h, [0.0, 0.0]).unwrap(),
-        dt: 0.02 * h * h,
+    Strip {
+        tissue: Tissue {
+            grid: Grid::try_new(nx, ny, h, [0.0, 0.0]).unwrap(),
+            dt: 0.02 * h * h,
+            ..Tissue::default()
+        },
         protocol: Protocol::PlaneWave(PlaneWave {
             along,
             ..PlaneWave::default()
         }),
-        ..Prerun::default()
     }
+}
+
+/// A strip's tissue and the plane wave started on it.
+struct Strip {
+    tissue: Tissue,
+    protocol: Protocol,
 }
 
 /// The first beat's activation times of the plane wave of `prerun` on `stepper`,
 /// sampled every step until `t_end`.
 fn first_beat<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
-    prerun: &Prerun,
+    prerun: &Strip,
     stepper: &mut TissueStepper<M, D>,
     t_end: f64,
 ) -> Vec<f64> {
@@ -48,20 +57,20 @@ fn first_beat<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
 /// The activation times of [`first_beat`]'s run, each sample fed with `deformation`
 /// (the gradients kept).
 fn activations<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
-    prerun: &Prerun,
+    prerun: &Strip,
     stepper: &mut TissueStepper<M, D>,
     t_end: f64,
     deformation: Option<&Deformation>,
 ) -> ActivationTimes {
     let mut state = prerun
         .protocol
-        .initial_state(&prerun.grid, stepper.model())
+        .initial_state(&prerun.tissue.grid, stepper.model())
         .unwrap();
-    let mut times = ActivationTimes::try_new(prerun.grid, 0.5)
+    let mut times = ActivationTimes::try_new(prerun.tissue.grid, 0.5)
         .unwrap()
         .with_gradients();
     times.record(0.0, state.v()).unwrap();
-    for _ in 0..(t_end / prerun.dt).round() as usize {
+    for _ in 0..(t_end / prerun.tissue.dt).round() as usize {
         stepper.run(&mut state, 1, &NoSource).unwrap();
         times
             .record_deformed(state.t(), state.v(), deformation)
@@ -74,12 +83,12 @@ fn activations<M: IonicModel<f64>, D: DiffusionOperator<f64>>(
 /// the library's velocity field, and from a least-squares fit of `T` against the
 /// position along the wave written here.
 fn speeds(
-    prerun: &Prerun,
+    prerun: &Strip,
     along: Direction,
     times: &[f64],
     deformation: Option<&Deformation>,
 ) -> (f64, f64) {
-    let grid = prerun.grid;
+    let grid = prerun.tissue.grid;
     let (speed, direction) = conduction_velocity(&grid, times, deformation, 5.0).unwrap();
     let position = |k: usize| {
         let (i, j) = grid.ij(k);
@@ -115,7 +124,7 @@ fn plane_waves_along_and_across_the_fibres_conduct_in_the_ratio_sqrt_dxx_over_dy
         let mut c = [0.0; 2];
         for (k, along) in [Direction::X, Direction::Y].into_iter().enumerate() {
             let prerun = strip(along, h);
-            let mut stepper = prerun.paper_stepper_in::<f64>().unwrap();
+            let mut stepper = prerun.tissue.paper_stepper_in::<f64>().unwrap();
             let times = first_beat(&prerun, &mut stepper, 50.0);
             let (field, fit) = speeds(&prerun, along, &times, None);
             assert!(
@@ -151,23 +160,26 @@ fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deforme
     // times the rigid speed (speed ~ sqrt(D) for a reaction-diffusion front)
     let (h, lambda) = (0.5, 1.2);
     let prerun = strip(Direction::X, h);
-    let mut rigid = prerun.paper_stepper_in::<f64>().unwrap();
+    let mut rigid = prerun.tissue.paper_stepper_in::<f64>().unwrap();
     let (c_rigid, _) = speeds(
         &prerun,
         Direction::X,
         &first_beat(&prerun, &mut rigid, 50.0),
         None,
     );
-    let stretch = common::uniform_deformation(prerun.grid, [lambda, 0.0, 0.0, 1.0]);
-    let conduction =
-        DeformedConduction::try_new(prerun.grid, Conductivity::default(), FibreField::paper())
-            .unwrap();
+    let stretch = common::uniform_deformation(prerun.tissue.grid, [lambda, 0.0, 0.0, 1.0]);
+    let conduction = DeformedConduction::try_new(
+        prerun.tissue.grid,
+        Conductivity::default(),
+        FibreField::paper(),
+    )
+    .unwrap();
     let model = *rigid.model();
     let mut stretched = TissueStepper::try_new(
         model,
         conduction.operator(&stretch).unwrap(),
-        prerun.scheme,
-        prerun.dt,
+        prerun.tissue.scheme,
+        prerun.tissue.dt,
     )
     .unwrap();
     let recorded = activations(&prerun, &mut stretched, 50.0, Some(&stretch));
@@ -175,7 +187,8 @@ fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deforme
     let (c_spatial, _) = speeds(&prerun, Direction::X, &times, Some(&stretch));
     // the gradients kept with the activations give the same deformed field, bit for bit
     let (from_activations, _) = recorded.deformed_velocity(0, 5.0).unwrap().unwrap();
-    let (from_stretch, _) = conduction_velocity(&prerun.grid, &times, Some(&stretch), 5.0).unwrap();
+    let (from_stretch, _) =
+        conduction_velocity(&prerun.tissue.grid, &times, Some(&stretch), 5.0).unwrap();
     let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&from_activations), bits(&from_stretch));
     let (c_reference, _) = speeds(&prerun, Direction::X, &times, None);
@@ -192,7 +205,7 @@ fn on_a_stretched_tissue_the_spatial_speed_follows_the_conduction_in_the_deforme
 #[test]
 fn the_plane_wave_protocol_lays_its_bands_on_the_edges_and_refuses_a_bad_width() {
     let prerun = strip(Direction::Y, 1.0);
-    let segments = prerun.protocol.segments(&prerun.grid).unwrap();
+    let segments = prerun.protocol.segments(&prerun.tissue.grid).unwrap();
     // excited at the low edge, refractory across the seam behind it
     assert_eq!(segments.excited.y, [0.0, 4.0]);
     assert_eq!(segments.refractory.y, [LENGTH - 4.0, LENGTH]);
@@ -203,7 +216,7 @@ fn the_plane_wave_protocol_lays_its_bands_on_the_edges_and_refuses_a_bad_width()
             width,
             w_r: 1.0,
         });
-        let err = p.segments(&prerun.grid).unwrap_err().to_string();
+        let err = p.segments(&prerun.tissue.grid).unwrap_err().to_string();
         assert!(err.contains("plane-wave width"), "{err}");
     }
 }

@@ -36,15 +36,15 @@ fn bad_values_are_refused_with_the_key_name_when_read() {
         ("[output]\ntip_delay = 1e300\n", "[output] tip_delay"),
         // spiral segments that lay nothing on the 200 x 200 tissue [-100, 100)^2
         (
-            "[electrics.protocol]\nkind = \"broken-wave\"\n[electrics.protocol.segments.excited]\nx = [500.0, 580.0]\ny = [0.0, 4.0]\n",
-            "[electrics.protocol.segments.excited]",
+            "[prerun.protocol]\nkind = \"broken-wave\"\n[prerun.protocol.segments.excited]\nx = [500.0, 580.0]\ny = [0.0, 4.0]\n",
+            "[prerun.protocol.segments.excited]",
         ),
         (
-            "[electrics.protocol]\nkind = \"broken-wave\"\n[electrics.protocol.segments.refractory]\nx = [-40.0, 40.0]\ny = [-300.0, -297.0]\n",
-            "[electrics.protocol.segments.refractory]",
+            "[prerun.protocol]\nkind = \"broken-wave\"\n[prerun.protocol.segments.refractory]\nx = [-40.0, 40.0]\ny = [-300.0, -297.0]\n",
+            "[prerun.protocol.segments.refractory]",
         ),
         (
-            "[electrics.protocol]\nkind = \"literal\"\n[electrics.protocol.segments.excited]\nx = [0.2, 0.4]\ny = [0.2, 0.4]\n",
+            "[prerun.protocol]\nkind = \"literal\"\n[prerun.protocol.segments.excited]\nx = [0.2, 0.4]\ny = [0.2, 0.4]\n",
             "contains no node",
         ),
     ] {
@@ -146,20 +146,18 @@ fn runs_too_short_to_classify_say_insufficient_data() {
 #[test]
 fn a_grid_without_origin_is_centred() {
     use cardiomech::study::Config;
-    let centred: Config =
-        toml::from_str("[electrics.grid]\nnx = 400\nny = 300\nh = 0.5\n").unwrap();
-    let grid = centred.electrics.grid;
+    let centred: Config = toml::from_str("[tissue.grid]\nnx = 400\nny = 300\nh = 0.5\n").unwrap();
+    let grid = centred.tissue.grid;
     assert_eq!(grid.origin(), [-100.0, -75.0]);
-    assert_eq!(Config::default().electrics.grid.origin(), [-100.0, -100.0]);
+    assert_eq!(Config::default().tissue.grid.origin(), [-100.0, -100.0]);
     let placed: Config =
-        toml::from_str("[electrics.grid]\nnx = 40\nny = 40\nh = 1.0\norigin = [0.0, 5.0]\n")
-            .unwrap();
-    assert_eq!(placed.electrics.grid.origin(), [0.0, 5.0]);
+        toml::from_str("[tissue.grid]\nnx = 40\nny = 40\nh = 1.0\norigin = [0.0, 5.0]\n").unwrap();
+    assert_eq!(placed.tissue.grid.origin(), [0.0, 5.0]);
     let printed = toml::to_string(&centred).unwrap();
     let back: Config = toml::from_str(&printed).unwrap();
-    assert_eq!(back.electrics.grid, grid);
+    assert_eq!(back.tissue.grid, grid);
     // the other keys stay required, with their name in the message
-    let err = toml::from_str::<Config>("[electrics.grid]\nnx = 40\nh = 1.0\n").unwrap_err();
+    let err = toml::from_str::<Config>("[tissue.grid]\nnx = 40\nh = 1.0\n").unwrap_err();
     assert!(err.to_string().contains("ny"), "{err}");
 }
 
@@ -177,12 +175,12 @@ fn the_resolution_presets_are_the_documented_levels() {
     )
     .unwrap();
     assert_eq!(refined, l3);
-    let grid = refined.electrics.grid;
+    let grid = refined.tissue.grid;
     assert_eq!(
         (grid.nx() as f64 * grid.h(), grid.origin()),
         (200.0, [-100.0, -100.0])
     );
-    let mechanics_dt = refined.coupling.mechanics_interval as f64 * refined.electrics.dt;
+    let mechanics_dt = refined.coupling.mechanics_interval as f64 * refined.tissue.dt;
     assert!((mechanics_dt - 1.0).abs() < 1e-12);
     assert_eq!(refined.mechanics.spacing as f64 * grid.h(), 2.0);
     let err = Resolution::from_name("converged").unwrap_err().to_string();

@@ -13,16 +13,16 @@ use cardiomech::{Error, Grid};
 
 fn run(fibres: FibreField) -> cardiomech::Result<(Vec<f64>, Vec<f64>)> {
     let config = common::small_config();
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let setup = CoupledSetup {
         grid,
         spacing: config.mechanics.spacing,
         conductivity: config.coupling.conductivity,
         fibres,
         stepping: Stepping {
-            dt: config.electrics.dt,
+            dt: config.tissue.dt,
             mechanics_interval: config.coupling.mechanics_interval,
-            scheme: config.electrics.scheme,
+            scheme: config.tissue.scheme,
         },
         newton: config.mechanics.newton_options(),
     };
@@ -41,7 +41,7 @@ fn run(fibres: FibreField) -> cardiomech::Result<(Vec<f64>, Vec<f64>)> {
 #[test]
 fn nodal_fibres_equal_to_the_uniform_field_give_the_same_run() {
     let n = Vec2::new(0.8, 0.6);
-    let grid = common::small_config().electrics.grid;
+    let grid = common::small_config().tissue.grid;
     let (v_uniform, u_uniform) = run(FibreField::uniform(n).unwrap()).unwrap();
     let (v_nodal, u_nodal) =
         run(FibreField::from_nodal(&grid, &vec![n; grid.len()]).unwrap()).unwrap();

@@ -100,7 +100,7 @@ fn an_f32_coupled_state_restarts_bitwise_from_a_checkpoint() {
     let init = cardiomech::study::prerun_state(&config).unwrap();
     let straight = run::<f32>(&init, INTERVALS, 2);
     let half = run::<f32>(&init, INTERVALS / 2, 2);
-    let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
+    let meta = Metadata::new("aliev-panfilov coupled", config.tissue.grid, 0.0, 0);
     let chk = half.to_checkpoint(meta);
 
     let mut second = stepper::<f32>(&config);
@@ -126,7 +126,7 @@ fn an_f32_coupled_state_restarts_bitwise_from_a_checkpoint() {
 fn the_complete_default_configuration_names_both_precisions_and_parses_back() {
     let text = Config::default().to_toml_complete();
     let tables: toml::Table = toml::from_str(&text).unwrap();
-    for table in ["electrics", "coupling"] {
+    for table in ["prerun", "coupling"] {
         assert_eq!(tables[table]["precision"].as_str(), Some("f64"), "{table}");
     }
     let parsed: Config = toml::from_str(&text).unwrap();

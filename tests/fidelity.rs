@@ -57,7 +57,7 @@ fn a_coupled_run_without_contraction_or_sac_is_the_rigid_run() {
     assert!(state.displacement.iter().all(|&u| u == 0.0));
     assert!(coupled.deformation().jacobian().iter().all(|&j| j == 1.0));
 
-    let mut rigid = config.electrics.paper_stepper_in::<f64>().unwrap();
+    let mut rigid = config.tissue.paper_stepper_in::<f64>().unwrap();
     let mut rigid_state = init;
     let steps = intervals * config.coupling.mechanics_interval as u64;
     for _ in 0..steps {
@@ -81,7 +81,7 @@ fn a_coupled_run_without_contraction_or_sac_is_the_rigid_run() {
 #[test]
 fn a_uniform_activation_leaves_the_tissue_undeformed() {
     let config = common::small_config();
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let model = AlievPanfilov::default();
     let (v0, w0) = (0.9, 0.1);
     let init = TissueState::from_fields(
@@ -112,9 +112,9 @@ fn a_uniform_activation_leaves_the_tissue_undeformed() {
         "the potential must stay uniform"
     );
     let cell = CellRun {
-        dt: config.electrics.dt,
+        dt: config.tissue.dt,
         t_end: state.tissue.t(),
-        scheme: config.electrics.scheme,
+        scheme: config.tissue.scheme,
         stretch: HeldStretch::NONE,
     }
     .run(&model, v0, &[w0])

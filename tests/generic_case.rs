@@ -27,7 +27,7 @@ type Stepper = CoupledStepper<MitchellSchaeffer, Material, SaturatingActivation>
 const INTERVALS: u64 = 25;
 
 fn grid() -> Grid {
-    common::small_config().electrics.grid
+    common::small_config().tissue.grid
 }
 
 fn setup() -> CoupledSetup {
@@ -62,7 +62,7 @@ fn aliev_panfilov_stepper() -> Result<study::PaperStepper> {
     let mut config = common::small_config();
     config.mechanics.spacing = 4;
     config.coupling.mechanics_interval = 25;
-    config.electrics.scheme = Scheme::ExplicitEuler;
+    config.tissue.scheme = Scheme::ExplicitEuler;
     study::paper_stepper(&config)
 }
 

@@ -37,9 +37,9 @@ fn each_configuration_keeps_its_own_cache_and_none_is_overwritten() {
     let dir = dir.path();
     let a = common::small_config();
     let b = Config {
-        electrics: cardiomech::electrics::protocol::Prerun {
+        prerun: cardiomech::electrics::Prerun {
             t_end: 50.0,
-            ..a.electrics
+            ..a.prerun
         },
         ..a.clone()
     };
@@ -48,9 +48,9 @@ fn each_configuration_keeps_its_own_cache_and_none_is_overwritten() {
         _ => Kernel::Divide,
     };
     let c = Config {
-        electrics: cardiomech::electrics::protocol::Prerun {
+        tissue: cardiomech::electrics::Tissue {
             kernel: other_kernel,
-            ..a.electrics
+            ..a.tissue
         },
         ..a.clone()
     };

@@ -108,7 +108,7 @@ fn the_examples_of_the_configuration_page_parse_and_validate() {
             ..BuenoOrovio::ENDO
         }
     );
-    assert_eq!(config.electrics.scheme, Scheme::RushLarsen);
+    assert_eq!(config.tissue.scheme, Scheme::RushLarsen);
 }
 
 #[test]
@@ -342,9 +342,9 @@ fn the_configured_models_run_the_prerun_in_both_precisions() {
     for model in ["fenton-karma", "bueno-orovio"] {
         for precision in ["f64", "f32"] {
             let text = format!(
-                "[electrics]\nscheme = \"rush-larsen\"\ndt = 0.05\nconductivity = [0.1, 0.1]\n\
-                 t_end = 5.0\nprecision = \"{precision}\"\n[electrics.grid]\nnx = 40\nny = 8\n\
-                 h = 0.5\norigin = [0.0, 0.0]\n[electrics.protocol]\nkind = \"plane-wave\"\n\
+                "[tissue]\nscheme = \"rush-larsen\"\ndt = 0.05\nconductivity = [0.1, 0.1]\n\
+                 [prerun]\nt_end = 5.0\nprecision = \"{precision}\"\n[tissue.grid]\nnx = 40\nny = 8\n\
+                 h = 0.5\norigin = [0.0, 0.0]\n[prerun.protocol]\nkind = \"plane-wave\"\n\
                  width = 2.0\nw_r = 0.0\n[ionic]\nmodel = \"{model}\"\n"
             );
             let config = Config::from_toml_str(&text).unwrap();

@@ -36,12 +36,10 @@
 //! activity died out within 400–800 ms.
 
 use cardiomech::electrics::observables::{wavelengths, UpstrokeDetector};
-use cardiomech::electrics::protocol::{Prerun, Protocol};
 use cardiomech::electrics::{NoSource, TissueState};
 use cardiomech::io::{heat_map, HeatMapStyle, Lattice};
 use cardiomech::ionic::cell::{CellRun, HeldStretch, Pacing};
 use cardiomech::ionic::{BuenoOrovio, FentonKarma, IonicModel, Kernel, LuoRudy1991, Scheme};
-use cardiomech::real::Precision;
 use cardiomech::study::nearest_node;
 use cardiomech::Grid;
 use std::time::Instant;
@@ -57,15 +55,12 @@ struct Tissue {
 }
 
 /// The rigid tissue on `grid` (isotropic `D`, Rush–Larsen).
-fn prerun(grid: Grid, tissue: Tissue) -> Prerun {
-    Prerun {
+fn rigid(grid: Grid, tissue: Tissue) -> cardiomech::electrics::Tissue {
+    cardiomech::electrics::Tissue {
         grid,
         conductivity: [tissue.d, tissue.d],
         dt: tissue.dt,
         scheme: Scheme::RushLarsen,
-        protocol: Protocol::default(),
-        t_end: 0.0,
-        precision: Precision::F64,
         kernel: Kernel::Auto,
     }
 }
@@ -160,7 +155,7 @@ fn ring<M: IonicModel + Clone>(
         let n = (length / h).round() as usize;
         let length = n as f64 * h;
         let grid = Grid::try_new(n, RING_ROWS, h, [0.0, 0.0]).unwrap();
-        let mut stepper = prerun(grid, tissue).stepper_with(model.clone()).unwrap();
+        let mut stepper = rigid(grid, tissue).stepper_with(model.clone()).unwrap();
         let mut state = TissueState::resting(&grid, model);
         let (mut v, mut s) = (0.0, vec![0.0; ns]);
         for i in 0..n {
@@ -330,7 +325,7 @@ fn spiral<M: IonicModel + Clone>(
     let clock = Instant::now();
     let n = (l / h).round() as usize;
     let grid = Grid::try_new(n, n, h, [-l / 2.0, -l / 2.0]).unwrap();
-    let mut stepper = prerun(grid, tissue).stepper_with(model.clone()).unwrap();
+    let mut stepper = rigid(grid, tissue).stepper_with(model.clone()).unwrap();
     let mut state = start(&model, &grid, tissue, source, pair);
     let half = l / 4.0;
     let probes: Vec<usize> = [[half, half], [-half, half], [0.0, l / 2.0 - 10.0]]

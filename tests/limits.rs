@@ -117,14 +117,14 @@ fn grids_beyond_the_memory_are_refused_before_anything_is_allocated() {
         ("4294967296", "too large"),
     ] {
         let config = dir.path().join(format!("grid{side}.toml"));
-        let text = format!("[electrics.grid]\nnx = {side}\nny = {side}\nh = 1.0\n");
+        let text = format!("[tissue.grid]\nnx = {side}\nny = {side}\nh = 1.0\n");
         std::fs::write(&config, text).unwrap();
         let c = path(&config);
         let (i, o) = (path(&init), path(&out));
         let needles: &[&str] = if needle == "too large" {
             &[needle, side]
         } else {
-            &[needle, "[electrics.grid] nx x ny"]
+            &[needle, "[tissue.grid] nx x ny"]
         };
         assert_refused(&["init", "--config", c, "--out", i], &[], needles);
         assert_refused(

@@ -216,13 +216,13 @@ fn the_prerun_runs_luo_rudy_1991_in_both_precisions() {
     for precision in ["f64", "f32"] {
         // tissue in mm, ms, mm^2/ms: a plane wave from the band of 2 mm
         let text = format!(
-            "[electrics]\nscheme = \"rush-larsen\"\ndt = 0.02\nconductivity = [0.1, 0.1]\n\
-             t_end = 5.0\nprecision = \"{precision}\"\n[electrics.grid]\nnx = 80\nny = 4\n\
-             h = 0.25\norigin = [0.0, 0.0]\n[electrics.protocol]\nkind = \"plane-wave\"\n\
+            "[tissue]\nscheme = \"rush-larsen\"\ndt = 0.02\nconductivity = [0.1, 0.1]\n\
+             [prerun]\nt_end = 5.0\nprecision = \"{precision}\"\n[tissue.grid]\nnx = 80\nny = 4\n\
+             h = 0.25\norigin = [0.0, 0.0]\n[prerun.protocol]\nkind = \"plane-wave\"\n\
              width = 2.0\nw_r = 0.0\n[ionic]\nmodel = \"luo-rudy-1991\"\n"
         );
         let config = Config::from_toml_str(&text).unwrap();
-        assert_eq!(config.electrics.scheme, Scheme::RushLarsen);
+        assert_eq!(config.tissue.scheme, Scheme::RushLarsen);
         let state = cardiomech::study::prerun_state(&config).unwrap();
         let v = state.v();
         // the band fired and the wave is on its way: 1 mm beyond the band excited,
@@ -241,9 +241,9 @@ fn a_coupled_run_with_luo_rudy_1991_runs_to_the_end() {
     let config = dir.path().join("lr91.toml");
     std::fs::write(
         &config,
-        "[electrics]\nscheme = \"rush-larsen\"\ndt = 0.02\nconductivity = [0.1, 0.05]\n\
-         t_end = 5.0\n[electrics.grid]\nnx = 40\nny = 40\nh = 0.25\norigin = [0.0, 0.0]\n\
-         [electrics.protocol]\nkind = \"plane-wave\"\nwidth = 2.0\nw_r = 0.0\n\
+        "[tissue]\nscheme = \"rush-larsen\"\ndt = 0.02\nconductivity = [0.1, 0.05]\n\
+         [prerun]\nt_end = 5.0\n[tissue.grid]\nnx = 40\nny = 40\nh = 0.25\norigin = [0.0, 0.0]\n\
+         [prerun.protocol]\nkind = \"plane-wave\"\nwidth = 2.0\nw_r = 0.0\n\
          [ionic]\nmodel = \"luo-rudy-1991\"\n\
          [coupling]\nmechanics_interval = 50\nt_end = 10.0\n\
          [coupling.conductivity]\nkind = \"fixed\"\ndxx = 0.1\ndyy = 0.05\n\

@@ -15,7 +15,7 @@ fn init() -> &'static TissueState {
     static INIT: OnceLock<TissueState> = OnceLock::new();
     INIT.get_or_init(|| {
         let mut config = common::small_config();
-        config.electrics.t_end = 400.0;
+        config.prerun.t_end = 400.0;
         study::prerun_state(&config).unwrap()
     })
 }
@@ -207,7 +207,7 @@ fn the_delayed_potential_pairs_each_map_with_the_one_tau_earlier() {
         &mut [&mut maps],
     )
     .unwrap();
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let detector = PhaseSingularities::try_new(grid, config.output.tip_reference).unwrap();
     let mut by_hand = TipTracker::try_new(detector, config.output.tip_link_radius).unwrap();
     for k in 7..maps.0.len() {

@@ -350,7 +350,7 @@ fn stepper_failing_at(k: usize) -> CoupledStepper<AlievPanfilov, PaperMaterial, 
     let config = config();
     let nodes = config
         .mechanics
-        .mechanics_grid(&config.electrics.grid)
+        .mechanics_grid(&config.tissue.grid)
         .unwrap()
         .len();
     let activation = FailingActivation {
@@ -360,7 +360,7 @@ fn stepper_failing_at(k: usize) -> CoupledStepper<AlievPanfilov, PaperMaterial, 
         calls: AtomicUsize::new(0),
         limit: k * nodes,
     };
-    let model = AlievPanfilov::default().configured_in(config.electrics.kernel);
+    let model = AlievPanfilov::default().configured_in(config.tissue.kernel);
     study::coupled_stepper(&config, model, PaperMaterial::paper(), activation).unwrap()
 }
 

@@ -1,9 +1,9 @@
-//! The pinwheel protocol (`[electrics.protocol] kind = "pinwheels"`): its layout winds
+//! The pinwheel protocol (`[prerun.protocol] kind = "pinwheels"`): its layout winds
 //! the cell's cycle once around each centre, in opposite senses; its pre-run keeps a
 //! rotating pair; its keys parse and bad values are refused naming them.
 
 use cardiomech::electrics::observables::UpstrokeDetector;
-use cardiomech::electrics::protocol::{Pinwheels, Prerun, Protocol};
+use cardiomech::electrics::protocol::{Pinwheels, Protocol};
 use cardiomech::electrics::{NoSource, TissueState};
 use cardiomech::ionic::cell::{CellRun, HeldStretch, Pacing};
 use cardiomech::ionic::{AlievPanfilov, FentonKarma, IonicModel, Scheme};
@@ -106,14 +106,14 @@ fn the_layout_winds_the_cells_cycle_once_round_each_centre_in_opposite_senses() 
 #[test]
 fn a_pinwheel_prerun_keeps_a_rotating_pair() {
     let grid = Grid::try_new(100, 100, 1.0, [-50.0, -50.0]).unwrap();
-    let prerun = Prerun {
+    let tissue = cardiomech::electrics::Tissue {
         grid,
-        protocol: Protocol::Pinwheels(AP_PINWHEELS),
-        t_end: 0.0,
-        ..Prerun::default()
+        ..Default::default()
     };
-    let mut stepper = prerun.stepper_with(AlievPanfilov::default()).unwrap();
-    let mut state = prerun.protocol.run(&mut stepper, 0.0).unwrap();
+    let mut stepper = tissue.stepper_with(AlievPanfilov::default()).unwrap();
+    let mut state = Protocol::Pinwheels(AP_PINWHEELS)
+        .run(&mut stepper, 0.0)
+        .unwrap();
     let probe = grid.idx(75, 50);
     let mut detector = UpstrokeDetector::try_new(0.5).unwrap();
     while state.t() < 300.0 {
@@ -129,10 +129,10 @@ fn a_pinwheel_prerun_keeps_a_rotating_pair() {
 
 #[test]
 fn the_pinwheel_keys_parse_and_bad_values_are_refused_naming_them() {
-    let text = "[electrics.protocol]\nkind = \"pinwheels\"\ncycle = 300.0\nseparation = 0.4\n";
+    let text = "[prerun.protocol]\nkind = \"pinwheels\"\ncycle = 300.0\nseparation = 0.4\n";
     let config = Config::from_toml_str(text).unwrap();
-    let Protocol::Pinwheels(p) = config.electrics.protocol else {
-        panic!("{:?}", config.electrics.protocol)
+    let Protocol::Pinwheels(p) = config.prerun.protocol else {
+        panic!("{:?}", config.prerun.protocol)
     };
     assert_eq!(
         p,
@@ -143,7 +143,7 @@ fn the_pinwheel_keys_parse_and_bad_values_are_refused_naming_them() {
         }
     );
     let again = Config::from_toml_str(&config.to_toml_complete()).unwrap();
-    assert_eq!(again.electrics.protocol, config.electrics.protocol);
+    assert_eq!(again.prerun.protocol, config.prerun.protocol);
     let grid = Grid::try_new(20, 20, 1.0, [0.0, 0.0]).unwrap();
     let fk = FentonKarma::MODIFIED_BEELER_REUTER;
     for (key, value) in [
@@ -152,12 +152,12 @@ fn the_pinwheel_keys_parse_and_bad_values_are_refused_naming_them() {
         ("separation", "1.0"),
         ("stimulus", "nan"),
     ] {
-        let text = format!("[electrics.protocol]\nkind = \"pinwheels\"\n{key} = {value}\n");
+        let text = format!("[prerun.protocol]\nkind = \"pinwheels\"\n{key} = {value}\n");
         let config = Config::from_toml_str(&text);
         let message = match config {
             Err(e) => e.to_string(),
             Ok(c) => {
-                let Protocol::Pinwheels(p) = c.electrics.protocol else {
+                let Protocol::Pinwheels(p) = c.prerun.protocol else {
                     unreachable!()
                 };
                 p.initial_state::<f64, _>(&grid, &fk, Scheme::RushLarsen, 0.1)
@@ -168,7 +168,7 @@ fn the_pinwheel_keys_parse_and_bad_values_are_refused_naming_them() {
         assert!(message.contains(key), "{key} = {value}: {message}");
         assert_eq!(message.lines().count(), 1, "{message}");
     }
-    let unknown = "[electrics.protocol]\nkind = \"pinwheels\"\nperiod = 3.0\n";
+    let unknown = "[prerun.protocol]\nkind = \"pinwheels\"\nperiod = 3.0\n";
     let message = Config::from_toml_str(unknown).unwrap_err().to_string();
     assert!(message.contains("period"), "{message}");
 }

@@ -95,7 +95,7 @@ fn coupled_state_restarts_bitwise_from_a_checkpoint_on_disk() {
     let mut first = stepper(&config);
     let mut state = first.state_from(init.clone());
     first.run(&mut state, n / 2, &mut []).unwrap();
-    let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
+    let meta = Metadata::new("aliev-panfilov coupled", config.tissue.grid, 0.0, 0);
     state.to_checkpoint(meta).write(&path).unwrap();
     drop(first);
 
@@ -139,7 +139,7 @@ fn a_checkpoint_without_the_previous_displacement_continues_from_the_last_one() 
     let mut state = first.state_from(init.clone());
     first.run(&mut state, 6, &mut []).unwrap();
     assert!(state.previous_displacement.is_some());
-    let meta = Metadata::new("aliev-panfilov coupled", config.electrics.grid, 0.0, 0);
+    let meta = Metadata::new("aliev-panfilov coupled", config.tissue.grid, 0.0, 0);
     let mut chk = state.to_checkpoint(meta);
     chk.arrays
         .retain(|(name, _)| name != "previous_displacement");

@@ -262,8 +262,9 @@ fn the_reference_sweep_writes_its_files() {
     let config: Config = toml::from_str(&record.config).unwrap();
     assert_eq!((config.beta(), config.gs()), (0.3, 0.2));
     // ... with the kernel resolved for the CPU that computed it
-    assert_eq!(config.electrics, small_config().resolved().electrics);
-    assert_ne!(config.electrics.kernel, cardiomech::ionic::Kernel::Auto);
+    assert_eq!(config.tissue, small_config().resolved().tissue);
+    assert_eq!(config.prerun, small_config().resolved().prerun);
+    assert_ne!(config.tissue.kernel, cardiomech::ionic::Kernel::Auto);
     // the contraction grows the area change with beta (a physical sanity check)
     let j_of = |beta: f64| {
         let row = lines[1..]

@@ -3,8 +3,8 @@
 
 mod common;
 
-use cardiomech::electrics::protocol::{BrokenWave, Literal, Prerun, Protocol, Region, Segments};
-use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
+use cardiomech::electrics::protocol::{BrokenWave, Literal, Protocol, Region, Segments};
+use cardiomech::electrics::{NoSource, Prerun, Source, Tissue, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator};
 use cardiomech::ionic::cell::sac_source;
 use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
@@ -307,8 +307,9 @@ fn prerun_config_parses_and_validates() {
     let cfg: Prerun = toml::from_str("t_end = 50.0\n[protocol]\nkind = \"literal\"").unwrap();
     assert_eq!(cfg.t_end, 50.0);
     assert!(matches!(cfg.protocol, Protocol::Literal(_)));
-    assert_eq!(cfg.dt, 0.02);
-    let bad: Prerun = toml::from_str("dt = 0.5").unwrap();
+    let tissue: Tissue = toml::from_str("").unwrap();
+    assert_eq!(tissue.dt, 0.02);
+    let bad: Tissue = toml::from_str("dt = 0.5").unwrap();
     assert!(matches!(
         bad.paper_stepper_in::<f64>(),
         Err(Error::UnstableTimeStep { .. })
@@ -320,7 +321,8 @@ fn prerun_config_parses_and_validates() {
 #[test]
 #[ignore]
 fn broken_wave_persists_and_literal_dies_out_by_t600() {
-    let broken = Prerun::default().run_paper_in::<f64>().unwrap();
+    let tissue = Tissue::default();
+    let broken = Prerun::default().run_paper_in::<f64>(&tissue).unwrap();
     let max_v = broken.v().iter().copied().fold(f64::MIN, f64::max);
     let excited = broken.v().iter().filter(|&&v| v > 0.5).count();
     println!("broken wave at T = 600: max v {max_v}, excited nodes {excited}");
@@ -329,7 +331,7 @@ fn broken_wave_persists_and_literal_dies_out_by_t600() {
         protocol: Protocol::Literal(Literal::default()),
         ..Prerun::default()
     }
-    .run_paper_in::<f64>()
+    .run_paper_in::<f64>(&tissue)
     .unwrap();
     let max_v = literal.v().iter().copied().fold(f64::MIN, f64::max);
     println!("literal at T = 600: max v {max_v}");
@@ -386,7 +388,7 @@ fn f32_tissue_tracks_f64_and_is_bitwise_independent_of_the_thread_count() {
     );
 }
 
-/// `[electrics] precision = "f32"`: parsed, left out of the serialised default (so the
+/// `[prerun] precision = "f32"`: parsed, left out of the serialised default (so the
 /// cache key of existing `f64` configurations is unchanged), and the pre-run then takes
 /// the `f32` path (its result differs from the `f64` run by round-off only).
 #[test]
@@ -397,8 +399,11 @@ fn prerun_precision_key_selects_the_f32_path() {
     assert!(!toml::to_string(&Prerun::default())
         .unwrap()
         .contains("precision"));
-    let base = Prerun {
+    let tissue = Tissue {
         grid: Grid::try_new(64, 64, 1.0, [-32.0, -32.0]).unwrap(),
+        ..Tissue::default()
+    };
+    let base = Prerun {
         protocol: small_protocol(20.0),
         t_end: 10.0,
         ..Prerun::default()
@@ -408,9 +413,10 @@ fn prerun_precision_key_selects_the_f32_path() {
         ..base
     };
     // the precision key is dispatched by the study's pre-run
-    let prerun = |electrics| {
+    let prerun = |prerun| {
         cardiomech::study::prerun_state(&cardiomech::study::Config {
-            electrics,
+            tissue,
+            prerun,
             ..Default::default()
         })
         .unwrap()
@@ -418,7 +424,10 @@ fn prerun_precision_key_selects_the_f32_path() {
     let (s32, s64) = (prerun(single), prerun(base));
     assert_eq!(
         s32,
-        base.run_paper_in::<f32>().unwrap().to_precision().unwrap()
+        base.run_paper_in::<f32>(&tissue)
+            .unwrap()
+            .to_precision()
+            .unwrap()
     );
     let dv = s32
         .v()
@@ -489,23 +498,23 @@ fn every_kernel_variant_is_thread_count_independent_and_agrees_with_the_other() 
     }
 }
 
-/// `[electrics] kernel`: parsed, left out of the serialised default, refused with its
+/// `[tissue] kernel`: parsed, left out of the serialised default, refused with its
 /// name when unknown, and selecting the kernel of the pre-run's model.
 #[test]
 fn prerun_kernel_key_selects_the_variant() {
     for kernel in [Kernel::DivisionFree, Kernel::Divide] {
-        let parsed: Prerun = toml::from_str(&format!("kernel = \"{kernel}\"")).unwrap();
+        let parsed: Tissue = toml::from_str(&format!("kernel = \"{kernel}\"")).unwrap();
         assert_eq!(parsed.kernel, kernel);
         let stepper = parsed.paper_stepper_in::<f32>().unwrap();
         assert_eq!(stepper.model().kernel(), kernel);
         let stepper = parsed.paper_stepper_in::<f64>().unwrap();
         assert_eq!(stepper.model().kernel(), kernel);
     }
-    let auto = Prerun::default();
+    let auto = Tissue::default();
     assert_eq!(auto.kernel, Kernel::Auto);
     let stepper = auto.paper_stepper_in::<f64>().unwrap();
     assert_eq!(stepper.model().kernel(), Kernel::Auto.resolve());
     assert!(!toml::to_string(&auto).unwrap().contains("kernel"));
-    let err = toml::from_str::<Prerun>("kernel = \"fastest\"").unwrap_err();
+    let err = toml::from_str::<Tissue>("kernel = \"fastest\"").unwrap_err();
     assert!(err.to_string().contains("fastest"), "{err}");
 }

@@ -9,13 +9,14 @@ use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use cardiomech::study::Config;
+use cardiomech::study::{current_path, Config, ELECTRICS_KEYS};
 
 use crate::errors::{lib, ConfigError};
 
 /// The configuration of a study: every table of `cardiomech config --print-default`
-/// (`electrics`, `ionic`, `coupling`, `activation`, `sac`, `mechanics`, `material`,
-/// `analysis`, `output`) as an attribute.
+/// (`tissue`, `prerun`, `ionic`, `coupling`, `activation`, `sac`, `mechanics`,
+/// `material`, `analysis`, `output`) as an attribute; and `electrics`, the older
+/// layout's table of `tissue` and `prerun` together, which reads and sets their keys.
 #[pyclass(name = "Config", module = "cardiomech")]
 #[derive(Clone)]
 pub struct PyConfig {
@@ -126,13 +127,13 @@ impl Table {
     /// The table as a dict.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let config = self.config.bind(py).borrow();
-        let table = complete(&config.inner);
+        let table = with_older_tables(&config.inner);
         to_python(py, lookup(&table, &self.path).expect("the table exists"))
     }
 
     fn __dir__(&self, py: Python<'_>) -> Vec<String> {
         let config = self.config.bind(py).borrow();
-        let table = complete(&config.inner);
+        let table = with_older_tables(&config.inner);
         match lookup(&table, &self.path) {
             Some(toml::Value::Table(t)) => t.keys().cloned().collect(),
             _ => Vec::new(),
@@ -157,6 +158,21 @@ fn complete(config: &Config) -> toml::Table {
         .expect("the complete configuration parses")
 }
 
+/// [`complete`] and the older layout's `electrics` table, the keys of `tissue` and
+/// `prerun` together ([`cardiomech::study::ELECTRICS_KEYS`]), for reading.
+fn with_older_tables(config: &Config) -> toml::Table {
+    let mut table = complete(config);
+    let electrics: toml::Table = ELECTRICS_KEYS
+        .iter()
+        .filter_map(|(key, home)| {
+            let value = table.get(*home)?.get(key)?;
+            Some((key.to_string(), value.clone()))
+        })
+        .collect();
+    table.insert("electrics".into(), toml::Value::Table(electrics));
+    table
+}
+
 /// The value at `path` in `table`.
 fn lookup<'a>(table: &'a toml::Table, path: &[String]) -> Option<&'a toml::Value> {
     let (first, rest) = path.split_first()?;
@@ -176,7 +192,7 @@ fn spelled(path: &[String], name: &str) -> String {
 /// `config.<path>.<name>`: a [`Table`] for a table, the value otherwise.
 fn get(config: &Bound<'_, PyConfig>, mut path: Vec<String>, name: &str) -> PyResult<Py<PyAny>> {
     let py = config.py();
-    let table = complete(&config.borrow().inner);
+    let table = with_older_tables(&config.borrow().inner);
     let key = spelled(&path, name);
     path.push(name.to_string());
     match lookup(&table, &path) {
@@ -211,6 +227,32 @@ fn with_value(
         )));
     }
     let mut table = complete(config);
+    if path.is_empty() && name == "electrics" {
+        // the older layout's table replaces the two it holds
+        table.remove("tissue");
+        table.remove("prerun");
+    }
+    let current;
+    let (path, name) = match path.split_first() {
+        Some((first, rest)) if first == "electrics" => {
+            let dotted = format!(
+                "electrics.{}",
+                [rest, &[name.to_string()]].concat().join(".")
+            );
+            current = current_path(&dotted)
+                .split('.')
+                .map(String::from)
+                .collect::<Vec<_>>();
+            if current[0] == "electrics" {
+                return Err(ConfigError::new_err(format!(
+                    "the configuration has no {key} ([electrics] holds the keys of [tissue] and [prerun])"
+                )));
+            }
+            let (name, path) = current.split_last().expect("a dotted path has a last key");
+            (path, name.as_str())
+        }
+        _ => (path, name),
+    };
     let mut parent = &mut table;
     for part in path {
         parent = match parent.get_mut(part) {

@@ -19,7 +19,7 @@ use crate::errors::{guarded, lib, ParameterError};
 use crate::watch::Watch;
 
 /// An initial condition: the state at the end of the rigid pre-run of a configuration
-/// (`cardiomech.init`), with the `[electrics]` and `[ionic]` tables it was made with.
+/// (`cardiomech.init`), with the `[tissue]`, `[prerun]` and `[ionic]` tables it was made with.
 #[pyclass(name = "Init", module = "cardiomech", frozen)]
 pub struct PyInit {
     state: TissueState,
@@ -32,13 +32,13 @@ impl PyInit {
     /// The potential, shape `(ny, nx)`.
     #[getter]
     fn v<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        scalar_field(py, &self.config.electrics.grid, self.state.v().to_vec())
+        scalar_field(py, &self.config.tissue.grid, self.state.v().to_vec())
     }
 
     /// The first ionic state (`w` for Aliev–Panfilov), shape `(ny, nx)`.
     #[getter]
     fn w<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        scalar_field(py, &self.config.electrics.grid, self.state.state_field(0))
+        scalar_field(py, &self.config.tissue.grid, self.state.state_field(0))
     }
 
     /// The time at the end of the pre-run.
@@ -55,7 +55,7 @@ impl PyInit {
     }
 }
 
-/// The rigid pre-run of `config` (`[electrics]`, `[ionic]`): with `out`, exactly
+/// The rigid pre-run of `config` (`[tissue]`, `[prerun]`, `[ionic]`): with `out`, exactly
 /// `cardiomech init --out OUT` (writes `state.chk`, `summary.json`, `v.png`, `w.png`;
 /// the summary is returned too); without, computed in memory only.
 #[pyfunction]
@@ -86,14 +86,14 @@ pub fn init(
 /// [`study::run_init`].
 fn in_memory_init(config: &Config) -> cardiomech::Result<TissueState> {
     config.validate()?;
-    let nodes = config.electrics.grid.len() as u64;
-    cardiomech::host::ensure_memory("init: [electrics.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
+    let nodes = config.tissue.grid.len() as u64;
+    cardiomech::host::ensure_memory("init: [tissue.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
     study::prerun_state(config)
 }
 
 /// The initial condition a call of `config` starts from: `init` a directory of cached
 /// initial conditions (`load_or_run_init`, as `--init` of the CLI), an [`PyInit`] of
-/// the same `[electrics]` and `[ionic]`, or `None` (computed in memory).
+/// the same `[tissue]`, `[prerun]` and `[ionic]` (`Config::init_key`), or `None` (computed in memory).
 pub fn initial_state(
     py: Python<'_>,
     config: &Config,
@@ -104,9 +104,9 @@ pub fn initial_state(
     };
     if let Ok(given) = init.cast::<PyInit>() {
         let given = given.get();
-        if (&given.config.electrics, &given.config.ionic) != (&config.electrics, &config.ionic) {
+        if given.config.init_key() != config.init_key() {
             return Err(ParameterError::new_err(
-                "init: this initial condition was computed for other [electrics] or [ionic] tables than the configuration's",
+                "init: this initial condition was computed for other [tissue], [prerun] or [ionic] tables than the configuration's",
             ));
         }
         return Ok(given.state.clone());
@@ -240,7 +240,7 @@ fn result(
     out: Option<PathBuf>,
     origin: String,
 ) -> PyResult<RunResult> {
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let mechanics_grid = lib(config.mechanics.mechanics_grid(&grid))?;
     let state = simulation.state();
     let tissue = &state.tissue;

@@ -37,7 +37,7 @@ def test_from_dict_takes_defaults_for_missing_keys() -> None:
     config = cardiomech.Config.from_dict({"coupling": {"t_end": 50.0}, "sac": {"gs": 0.3}})
     assert config.coupling.t_end == 50.0
     assert config.sac.gs == 0.3
-    assert config.electrics.grid.nx == cardiomech.Config().electrics.grid.nx
+    assert config.tissue.grid.nx == cardiomech.Config().tissue.grid.nx
 
 
 def test_model_choice_through_tables() -> None:
@@ -60,8 +60,8 @@ def test_unknown_and_mistyped_keys_are_refused_with_their_name() -> None:
         config.coupling.t_end = "long"
     with pytest.raises(cardiomech.ConfigError, match=r"\[coupling\] is a table"):
         config.coupling = 3.0  # type: ignore[assignment]
-    with pytest.raises(AttributeError, match=r"no \[electrics.grid\] nz"):
-        _ = config.electrics.grid.nz
+    with pytest.raises(AttributeError, match=r"no \[tissue.grid\] nz"):
+        _ = config.tissue.grid.nz
     with pytest.raises(cardiomech.ConfigError, match="moved to"):
         cardiomech.Config.from_dict({"coupling": {"beta": 0.2}})
     assert config == cardiomech.Config()
@@ -76,3 +76,24 @@ def test_invalid_values_and_files() -> None:
     config.output.probes = [[1000.0, 0.0]]
     with pytest.raises(cardiomech.ParameterError, match=r"\[output\] probes"):
         config.validate()
+
+
+def test_the_older_electrics_table_reads_and_sets_tissue_and_prerun() -> None:
+    config = cardiomech.Config()
+    assert config.electrics.grid.nx == config.tissue.grid.nx
+    assert config.electrics.t_end == config.prerun.t_end
+    config.electrics.t_end = 40.0
+    config.electrics.grid.nx = 100
+    config.electrics.protocol.break_time = 20.0
+    assert config.prerun.t_end == 40.0
+    assert config.tissue.grid.nx == 100
+    assert config.prerun.protocol.break_time == 20.0
+    assert set(config.electrics.to_dict()) == {
+        "grid", "conductivity", "dt", "scheme", "kernel", "protocol", "t_end", "precision"
+    }
+    config.electrics = {"dt": 0.01}
+    assert config.tissue.dt == 0.01 and config.prerun.t_end == 600.0
+    with pytest.raises(cardiomech.ConfigError, match=r"no \[electrics\] mu"):
+        config.electrics.mu = 3.0
+    old = cardiomech.Config.from_toml_str("[electrics]\nt_end = 50.0\ndt = 0.01\n")
+    assert old.prerun.t_end == 50.0 and old.tissue.dt == 0.01

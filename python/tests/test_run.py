@@ -208,7 +208,7 @@ def interrupted_then_continued(small: cardiomech.Config, init_dir: Path) -> None
 SCRIPT = """
 import hashlib, sys, numpy as np, cardiomech
 config = cardiomech.Config.from_toml(sys.argv[1])
-config.electrics.grid = {"nx": 64, "ny": 512, "h": 2.0, "origin": [-40.0, -40.0]}
+config.tissue.grid = {"nx": 64, "ny": 512, "h": 2.0, "origin": [-40.0, -40.0]}
 config.coupling.t_end = 10.0
 r = cardiomech.run(config, init=sys.argv[2])
 digest = hashlib.sha256(r.v.tobytes() + r.cmax["cmax"].tobytes() + r.displacement.tobytes())
@@ -241,8 +241,8 @@ def test_bad_input_raises_named_errors(
     with pytest.raises(cardiomech.ParameterError, match="init"):
         cardiomech.run(small, init=3)  # type: ignore[arg-type]
     other = small.copy()
-    other.electrics.t_end = 40.0
-    with pytest.raises(cardiomech.ParameterError, match="other \\[electrics\\]"):
+    other.prerun.t_end = 40.0
+    with pytest.raises(cardiomech.ParameterError, match="other \\[tissue\\], \\[prerun\\]"):
         cardiomech.run(small, init=cardiomech.init(other))
     sim = cardiomech.Simulation(small, init=init_dir)
     with pytest.raises(cardiomech.ParameterError, match="duration"):
@@ -263,7 +263,7 @@ def test_other_models_through_the_config_are_the_cli_ones(
     config.ionic = {"model": "mitchell-schaeffer"}
     config.material = {"kind": "holzapfel-ogden"}
     config.activation = {"kind": "saturating", "beta": 0.2, "gamma_max": 0.25}
-    config.electrics.scheme = "explicit-euler"
+    config.tissue.scheme = "explicit-euler"
     config.coupling.t_end = 20.0
     (tmp_path / "models.toml").write_text(config.to_toml())
     args = ["--config", str(tmp_path / "models.toml"), "--init", str(tmp_path / "init")]

@@ -36,16 +36,16 @@ use cardiomech::study::Config;
 #[derive(clap::Args)]
 pub struct KernelFlag {
     /// Aliev–Panfilov kernel variant: auto (the CPU's, see `docs/electrics.md`),
-    /// division-free or divide (default: the configuration's `[electrics] kernel`, auto).
+    /// division-free or divide (default: the configuration's `[tissue] kernel`, auto).
     #[arg(long)]
     kernel: Option<cardiomech::ionic::Kernel>,
 }
 
 impl KernelFlag {
-    /// Sets `[electrics] kernel` of `config` if the flag was given.
+    /// Sets `[tissue] kernel` of `config` if the flag was given.
     pub fn apply(&self, config: &mut Config) {
         if let Some(kernel) = self.kernel {
-            config.electrics.kernel = kernel;
+            config.tissue.kernel = kernel;
         }
     }
 }

@@ -273,7 +273,7 @@ pub fn run(args: Args) -> Result<()> {
         ionic: ionic_choice(args.model, args.preset.as_deref())?,
         ..Config::default()
     };
-    config.electrics.kernel = args.kernel;
+    config.tissue.kernel = args.kernel;
     let states0 = initial_states(&args, &config, &grid)?;
     let timed = TimedRun {
         args: &args,

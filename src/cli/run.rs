@@ -88,7 +88,7 @@ pub fn run(args: Args) -> cardiomech::Result<()> {
         say!(
             "run: the activity died out at t = {}; stopped at t = {} ([coupling] stop_after_extinction = {})",
             ind.vanish_time.unwrap_or(f64::NAN),
-            summary.intervals as f64 * config.electrics.dt * config.coupling.mechanics_interval as f64,
+            summary.intervals as f64 * config.tissue.dt * config.coupling.mechanics_interval as f64,
             config.coupling.stop_after_extinction
         )?;
     }

@@ -27,11 +27,11 @@ use serde::{Deserialize, Serialize};
 
 use super::tissue::{NoSource, TissueState, TissueStepper};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result, Short};
-use crate::fd::{ConstantDiagonal, DiffusionOperator};
+use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
 use crate::ionic::cell::{CellRun, HeldStretch, Pacing};
-use crate::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
-use crate::real::{Precision, Real};
+use crate::ionic::{IonicModel, Scheme};
+use crate::real::Real;
 
 /// A half-open box `[x[0], x[1]) x [y[0], y[1])` in material coordinates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -383,7 +383,7 @@ impl Protocol {
     /// node: the pre-run would start from rest and report no spiral), naming the key.
     ///
     /// # Errors
-    /// [`Error::Config`] naming `[electrics.protocol.segments.excited]` or `.refractory`.
+    /// [`Error::Config`] naming `[prerun.protocol.segments.excited]` or `.refractory`.
     pub fn check_on(&self, grid: &Grid) -> Result<()> {
         match self {
             Protocol::BrokenWave(BrokenWave { segments, .. })
@@ -401,7 +401,7 @@ impl Segments {
         for (key, region) in [("excited", &self.excited), ("refractory", &self.refractory)] {
             if !region.meets(grid) {
                 return Err(Error::Config(format!(
-                    "[electrics.protocol.segments.{key}] x = [{}, {}), y = [{}, {}) contains no node of the tissue [{}, {}) x [{}, {}): the pre-run would lay nothing down",
+                    "[prerun.protocol.segments.{key}] x = [{}, {}), y = [{}, {}) contains no node of the tissue [{}, {}) x [{}, {}): the pre-run would lay nothing down",
                     Short(region.x[0]),
                     Short(region.x[1]),
                     Short(region.y[0]),
@@ -518,7 +518,7 @@ impl Protocol {
             Protocol::Literal(l) => Ok(l.segments),
             Protocol::PlaneWave(p) => p.segments(grid),
             Protocol::Pinwheels(_) => Err(Error::Config(
-                "[electrics.protocol] kind = \"pinwheels\" lays down no excited or refractory segments".into(),
+                "[prerun.protocol] kind = \"pinwheels\" lays down no excited or refractory segments".into(),
             )),
         }
     }
@@ -558,101 +558,6 @@ impl Protocol {
 /// Whole steps of length `dt` closest to `t`.
 fn steps_to(t: f64, dt: f64) -> usize {
     (t / dt).round() as usize
-}
-
-/// The rigid pre-run of SPEC §4: an ionic model (given to [`Prerun::run_with`]; the
-/// paper's is Aliev–Panfilov) on a rigid grid with constant diagonal conductivity, a
-/// protocol, run to `t_end`. Defaults are the paper's (SPEC §2).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Prerun {
-    /// The electrical grid.
-    pub grid: Grid,
-    /// Conductivities `[Dxx, Dyy]` (length^2 / time).
-    pub conductivity: [f64; 2],
-    /// Electrical time step.
-    pub dt: f64,
-    /// Reaction scheme.
-    pub scheme: Scheme,
-    /// Spiral-initiation protocol.
-    pub protocol: Protocol,
-    /// End of the pre-run.
-    pub t_end: f64,
-    /// Float type of the fields during the pre-run (`"f64"` default, or `"f32"`); the
-    /// state is returned in `f64` either way. Left out of a serialised configuration
-    /// when `f64`.
-    #[serde(skip_serializing_if = "Precision::is_f64")]
-    pub precision: Precision,
-    /// Kernel variant of the Aliev–Panfilov reaction, here and in the coupled run
-    /// (`"auto"` default: the host CPU's, see [`crate::ionic::kernel`]). Left out of a
-    /// serialised configuration when `"auto"`.
-    #[serde(skip_serializing_if = "Kernel::is_auto")]
-    pub kernel: Kernel,
-}
-
-impl Default for Prerun {
-    fn default() -> Self {
-        Self {
-            grid: Grid::paper_electrical(),
-            conductivity: [2.0, 1.0],
-            dt: 0.02,
-            scheme: Scheme::SemiImplicit,
-            protocol: Protocol::default(),
-            t_end: 600.0,
-            precision: Precision::F64,
-            kernel: Kernel::Auto,
-        }
-    }
-}
-
-impl Prerun {
-    /// The stepper of this pre-run for `model`, in the model's precision `T`.
-    ///
-    /// # Errors
-    /// Those of [`ConstantDiagonal::try_new`] and [`TissueStepper::try_new`] (and a
-    /// grid check, since a deserialized grid is not validated by serde).
-    pub fn stepper_with<T: Real, M: IonicModel<T>>(
-        &self,
-        model: M,
-    ) -> Result<TissueStepper<M, ConstantDiagonal<T>, T>> {
-        let g = &self.grid;
-        let grid = Grid::try_new(g.nx(), g.ny(), g.h(), g.origin())?;
-        let [dxx, dyy] = self.conductivity;
-        let diffusion = ConstantDiagonal::try_new(grid, dxx, dyy)?.to_precision();
-        TissueStepper::try_new(model, diffusion, self.scheme, self.dt)
-    }
-
-    /// Runs the pre-run of `model` in its precision `T` and returns the state at
-    /// `t_end` ([`Prerun::precision`] is the caller's to dispatch on, e.g.
-    /// [`crate::study::with_ionic_model`]).
-    ///
-    /// # Errors
-    /// Those of [`Prerun::stepper_with`] and [`Protocol::run`].
-    pub fn run_with<T: Real, M: IonicModel<T>>(&self, model: M) -> Result<TissueState<T>> {
-        self.protocol
-            .run(&mut self.stepper_with(model)?, self.t_end)
-    }
-
-    /// The stepper of the paper's model: [`Prerun::stepper_with`] the default
-    /// Aliev–Panfilov parameters in precision `T` with [`Prerun::kernel`] (a study's
-    /// configured model is [`crate::study::Config::ionic`]).
-    ///
-    /// # Errors
-    /// As [`Prerun::stepper_with`].
-    pub fn paper_stepper_in<T: Real>(
-        &self,
-    ) -> Result<TissueStepper<AlievPanfilov<T>, ConstantDiagonal<T>, T>> {
-        self.stepper_with(AlievPanfilov::default().configured_in::<T>(self.kernel))
-    }
-
-    /// The paper's pre-run in precision `T`: [`Prerun::run_with`] the model of
-    /// [`Prerun::paper_stepper_in`].
-    ///
-    /// # Errors
-    /// As [`Prerun::run_with`].
-    pub fn run_paper_in<T: Real>(&self) -> Result<TissueState<T>> {
-        self.run_with(AlievPanfilov::default().configured_in::<T>(self.kernel))
-    }
 }
 
 #[cfg(test)]

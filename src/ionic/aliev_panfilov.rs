@@ -117,7 +117,7 @@ pub struct AlievPanfilov<T: Real = f64> {
     rates: Parameters,
     flush_below: T,
     /// The kernel variant (never [`Kernel::Auto`]; not part of the parameters' serde
-    /// form, it is `[electrics] kernel`).
+    /// form, it is `[tissue] kernel`).
     kernel: Kernel,
 }
 

@@ -23,7 +23,7 @@
 //! | Intel (any) | `division-free` | measured on the project's Xeon (sessions 1–7): 3–4 % faster than two hardware operations |
 //! | anything else (older AMD, AArch64, unknown) | `division-free` | not measured; the historical kernel, so results there do not change |
 //!
-//! `[electrics] kernel` in a configuration and `--kernel` on `rigid`, `init`, `run` and
+//! `[tissue] kernel` in a configuration and `--kernel` on `rigid`, `init`, `run` and
 //! `sweep` override the table; `summary.json` records the kernel that ran and the CPU.
 
 use std::fmt;
@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::host::{Cpu, Vendor};
 
-/// How the Aliev–Panfilov kernels divide (configuration key `[electrics] kernel`, CLI
+/// How the Aliev–Panfilov kernels divide (configuration key `[tissue] kernel`, CLI
 /// `--kernel`; see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -75,7 +75,7 @@ impl CaseSettings {
             gs: config.gs(),
             identity: config.resolved().to_toml(),
             kernel: matches!(config.ionic, IonicChoice::AlievPanfilov(_))
-                .then(|| config.electrics.kernel.resolve()),
+                .then(|| config.tissue.kernel.resolve()),
         }
     }
 
@@ -98,7 +98,7 @@ impl CaseSettings {
             return Err(Error::InvalidParameter {
                 name: "t_end",
                 value: self.t_end,
-                reason: "shorter than half a mechanics interval ([coupling] mechanics_interval x [electrics] dt): the run would simulate nothing",
+                reason: "shorter than half a mechanics interval ([coupling] mechanics_interval x [tissue] dt): the run would simulate nothing",
             });
         }
         let delay = self.output.tip_delay_intervals(mechanics_dt)?;
@@ -358,9 +358,22 @@ where
 /// [`Error::Config`] naming the folder and the way out.
 fn ensure_not_another_case(checkpoint: &Path, identity: &str) -> Result<()> {
     match checkpoint.exists().then(|| Checkpoint::read(checkpoint)) {
-        Some(Ok(chk)) if chk.meta.config != identity => Err(another_case(checkpoint)),
+        Some(Ok(chk)) if !same_identity(&chk.meta.config, identity) => {
+            Err(another_case(checkpoint))
+        }
         _ => Ok(()),
     }
+}
+
+/// Whether two identities ([`CaseSettings::identity`]) are one case's: the same text,
+/// or two configurations that read as the same ([`Config::from_toml_str`]), so that a
+/// checkpoint written in an older layout of the configuration (`[electrics]`) resumes.
+fn same_identity(a: &str, b: &str) -> bool {
+    a == b
+        || matches!(
+            (Config::from_toml_str(a), Config::from_toml_str(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
 }
 
 /// The error of a run whose folder holds the results of another case (`evidence`: the
@@ -476,7 +489,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> Case<M, E, A,
     pub fn resume(&mut self, path: &Path) -> std::result::Result<(), String> {
         let chk = Checkpoint::read(path).map_err(|e| e.to_string())?;
         let expected = self.metadata();
-        if chk.meta.config != expected.config {
+        if !same_identity(&chk.meta.config, &expected.config) {
             return Err("it was written for another configuration".into());
         }
         if chk.meta.extra != expected.extra {
@@ -744,4 +757,29 @@ fn save_case(
     timings: &Timings,
 ) -> Checkpoint {
     measurements.save(recorder.save(state.to_checkpoint(meta), timings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The identity of the run β = Gs = 0.15 that the version before the split of
+    /// `[electrics]` wrote in its checkpoint (on a CPU whose `auto` kernel is `divide`).
+    const BEFORE_THE_SPLIT: &str =
+        include_str!("../../tests/data/electrics_layout/run_identity.toml");
+
+    #[test]
+    fn a_checkpoint_of_the_electrics_layout_is_of_the_same_case() {
+        let mut config = Config::default();
+        config.tissue.kernel = Kernel::Divide;
+        let identity = CaseSettings::from_config(&config).identity;
+        assert_ne!(identity, BEFORE_THE_SPLIT);
+        assert!(same_identity(BEFORE_THE_SPLIT, &identity));
+        config.set_gs(0.2);
+        let other = CaseSettings::from_config(&config).identity;
+        assert!(!same_identity(BEFORE_THE_SPLIT, &other));
+        // identities that are not configurations compare as text
+        assert!(same_identity("my case", "my case"));
+        assert!(!same_identity("my case", "my case 2"));
+    }
 }

@@ -1,5 +1,6 @@
-//! The configuration of a study: one TOML file for the pre-run, the coupled run, the
-//! mechanics, the analysis and the outputs (`cardiomech config --print-default`).
+//! The configuration of a study: one TOML file for the tissue, the pre-run, the
+//! coupled run, the mechanics, the analysis and the outputs (`cardiomech config
+//! --print-default`).
 
 use std::path::Path;
 
@@ -9,7 +10,7 @@ use crate::analysis::AnalysisConfig;
 use crate::conduction::Conductivity;
 use crate::coupled::StretchActivatedCurrent;
 use crate::electrics::observables::PhaseSingularities;
-use crate::electrics::protocol::Prerun;
+use crate::electrics::{Prerun, Tissue};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::measure::ecg::EcgConfiguration;
@@ -23,8 +24,10 @@ use super::CaseSettings;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    /// The electrical tissue and the rigid pre-run that makes the initial condition.
-    pub electrics: Prerun,
+    /// The electrical tissue: grid, rigid conductivity, time step, scheme, kernel.
+    pub tissue: Tissue,
+    /// The rigid pre-run that makes the initial condition: protocol, length, precision.
+    pub prerun: Prerun,
     /// The ionic model, of the pre-run and the coupled run.
     #[serde(deserialize_with = "models::ionic_table")]
     pub ionic: IonicChoice,
@@ -155,7 +158,7 @@ impl Output {
             && (intervals < 1.0 || (tau / mechanics_dt - intervals).abs() > 1e-9 * intervals)
         {
             return Err(bad(
-                "must be a whole number of mechanics intervals ([coupling] mechanics_interval x [electrics] dt)",
+                "must be a whole number of mechanics intervals ([coupling] mechanics_interval x [tissue] dt)",
             ));
         }
         Ok(intervals as usize)
@@ -252,15 +255,19 @@ impl Config {
     /// # Errors
     /// The reason, as one sentence: a moved key, a malformed file, an unknown key.
     pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
-        if let Ok(table) = text.parse::<toml::Table>() {
+        let message = |e: toml::de::Error| e.message().trim_end().to_string();
+        if let Ok(mut table) = text.parse::<toml::Table>() {
             if let Some((old, new)) = MOVED_KEYS.iter().find(|(old, _)| has_key(&table, old)) {
                 return Err(format!(
                     "{} moved to {new} (this configuration is of an older layout)",
                     spelled(old)
                 ));
             }
+            if split_electrics(&mut table)? {
+                return toml::Value::Table(table).try_into().map_err(message);
+            }
         }
-        toml::from_str(text).map_err(|e| e.message().trim_end().to_string())
+        toml::from_str(text).map_err(message)
     }
 
     /// Checks the values that the tables' own deserialisation cannot: `[coupling]`
@@ -276,8 +283,8 @@ impl Config {
         crate::error::ensure_non_negative("gs", self.sac.gs)?;
         crate::error::ensure_finite("reversal", self.sac.reversal)?;
         self.ionic.validate()?;
-        self.electrics.protocol.check_on(&self.electrics.grid)?;
-        CaseSettings::from_config(self).validate(&self.electrics.grid, self.mechanics_dt())
+        self.prerun.protocol.check_on(&self.tissue.grid)?;
+        CaseSettings::from_config(self).validate(&self.tissue.grid, self.mechanics_dt())
     }
 
     /// The contraction ratio `beta` of the activation law (`--beta`).
@@ -305,9 +312,9 @@ impl Config {
     }
 
     /// The time between two mechanics solves, `[coupling] mechanics_interval x
-    /// [electrics] dt`.
+    /// [tissue] dt`.
     pub fn mechanics_dt(&self) -> f64 {
-        self.electrics.dt * self.coupling.mechanics_interval as f64
+        self.tissue.dt * self.coupling.mechanics_interval as f64
     }
 
     /// The configuration as TOML text.
@@ -317,7 +324,7 @@ impl Config {
 
     /// The configuration as a person would write it, for `cardiomech config
     /// --print-default`: every key, also those a serialised configuration leaves out at
-    /// their default (the two `precision` keys, `[electrics] kernel`, `[sac] reversal`,
+    /// their default (the two `precision` keys, `[tissue] kernel`, `[sac] reversal`,
     /// `[output] tip_delay`); a comment per
     /// top-level table ([`TABLE_COMMENTS`]); short numbers (`1e-150`, shortest
     /// round-trip form); arrays inline. Parses back to the same configuration.
@@ -325,12 +332,8 @@ impl Config {
         let mut table = toml::Table::try_from(self).expect("the configuration serialises to TOML");
         let name = |n: &str| toml::Value::String(n.into());
         let implied = [
-            ("electrics", "kernel", name(self.electrics.kernel.name())),
-            (
-                "electrics",
-                "precision",
-                name(self.electrics.precision.name()),
-            ),
+            ("tissue", "kernel", name(self.tissue.kernel.name())),
+            ("prerun", "precision", name(self.prerun.precision.name())),
             (
                 "coupling",
                 "precision",
@@ -361,23 +364,36 @@ impl Config {
         text
     }
 
-    /// This configuration with `[electrics] kernel = "auto"` replaced by the host CPU's
+    /// This configuration with `[tissue] kernel = "auto"` replaced by the host CPU's
     /// kernel: the form whose text identifies results (the cached initial condition,
     /// the run checkpoints, the sweep's plan and records), so that results of one
     /// kernel are never continued or reused with another.
     pub fn resolved(&self) -> Config {
         let mut config = self.clone();
-        config.electrics.kernel = config.electrics.kernel.resolve();
+        config.tissue.kernel = config.tissue.kernel.resolve();
         config
     }
 
-    /// The text that identifies the initial condition: the `[electrics]` table, with
-    /// the kernel resolved, and the `[ionic]` table.
+    /// The text that identifies the initial condition: the `[tissue]` and `[prerun]`
+    /// keys, with the kernel resolved, then the `[ionic]` table. The first part is
+    /// spelled as the `[electrics]` table that held both before they were split, so
+    /// that the caches made then are still found.
     pub fn init_key(&self) -> String {
         let resolved = self.resolved();
-        let prerun = toml::to_string(&resolved.electrics).expect("the pre-run serialises");
+        let (tissue, prerun) = (&resolved.tissue, &resolved.prerun);
+        let electrics = Electrics {
+            grid: tissue.grid,
+            conductivity: tissue.conductivity,
+            dt: tissue.dt,
+            scheme: tissue.scheme,
+            protocol: prerun.protocol,
+            t_end: prerun.t_end,
+            precision: prerun.precision,
+            kernel: tissue.kernel,
+        };
+        let electrics = toml::to_string(&electrics).expect("the pre-run serialises");
         let ionic = toml::to_string(&Ionic { ionic: self.ionic }).expect("serialises");
-        prerun + &ionic
+        electrics + &ionic
     }
 }
 
@@ -385,6 +401,22 @@ impl Config {
 #[derive(Serialize)]
 struct Ionic {
     ionic: IonicChoice,
+}
+
+/// The `[electrics]` table of the layout before `[tissue]` and `[prerun]`, its keys in
+/// their order, for [`Config::init_key`].
+#[derive(Serialize)]
+struct Electrics {
+    grid: Grid,
+    conductivity: [f64; 2],
+    dt: f64,
+    scheme: crate::ionic::Scheme,
+    protocol: crate::electrics::protocol::Protocol,
+    t_end: f64,
+    #[serde(skip_serializing_if = "Precision::is_f64")]
+    precision: Precision,
+    #[serde(skip_serializing_if = "crate::ionic::Kernel::is_auto")]
+    kernel: crate::ionic::Kernel,
 }
 
 /// Keys of older configuration layouts and where they are now: `(old, new)`, the old
@@ -400,6 +432,69 @@ pub const MOVED_KEYS: &[(&str, &str)] = &[
     ("mechanics.mu", "[material.passive] mu"),
     ("mechanics.alpha", "[material.volumetric] alpha"),
 ];
+
+/// Where each key of the `[electrics]` table of the older layout is now: `(key, table)`.
+/// A configuration with `[electrics]` still reads ([`Config::from_toml_str`]), and a
+/// sweep key `electrics.<key>...` still names its key ([`current_path`]).
+pub const ELECTRICS_KEYS: &[(&str, &str)] = &[
+    ("grid", "tissue"),
+    ("conductivity", "tissue"),
+    ("dt", "tissue"),
+    ("scheme", "tissue"),
+    ("kernel", "tissue"),
+    ("protocol", "prerun"),
+    ("t_end", "prerun"),
+    ("precision", "prerun"),
+];
+
+/// The dotted key `path` in the current layout: `electrics.<key>.rest` as
+/// `<table>.<key>.rest` for the table of [`ELECTRICS_KEYS`] that holds `<key>` now;
+/// any other path as it is.
+pub fn current_path(path: &str) -> std::borrow::Cow<'_, str> {
+    let moved = path.strip_prefix("electrics.").and_then(|rest| {
+        let key = rest.split('.').next()?;
+        let (_, table) = ELECTRICS_KEYS.iter().find(|(k, _)| *k == key)?;
+        Some(format!("{table}.{rest}"))
+    });
+    moved.map_or(path.into(), Into::into)
+}
+
+/// Moves the keys of an `[electrics]` table of the older layout to `[tissue]` and
+/// `[prerun]` ([`ELECTRICS_KEYS`]); whether there was one.
+///
+/// # Errors
+/// The reason, as one sentence: `[electrics]` beside `[tissue]` or `[prerun]`, not a
+/// table, or holding a key that is neither's.
+fn split_electrics(table: &mut toml::Table) -> std::result::Result<bool, String> {
+    let Some(electrics) = table.remove("electrics") else {
+        return Ok(false);
+    };
+    let toml::Value::Table(electrics) = electrics else {
+        return Err("electrics must be a table ([tissue] and [prerun] in this layout)".into());
+    };
+    if let Some(new) = ["tissue", "prerun"]
+        .iter()
+        .find(|t| table.contains_key(**t))
+    {
+        return Err(format!(
+            "[electrics] is the older layout of [tissue] and [prerun]: write [{new}] or [electrics], not both"
+        ));
+    }
+    for (key, value) in electrics {
+        let Some((_, home)) = ELECTRICS_KEYS.iter().find(|(k, _)| *k == key) else {
+            return Err(format!(
+                "unknown key `{key}` in [electrics] (the older layout of [tissue] and [prerun])"
+            ));
+        };
+        if let toml::Value::Table(home) = table
+            .entry(*home)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        {
+            home.insert(key, value);
+        }
+    }
+    Ok(true)
+}
 
 /// Whether the dotted `path` names a key of `table`.
 fn has_key(table: &toml::Table, path: &str) -> bool {
@@ -426,7 +521,8 @@ fn spelled(path: &str) -> String {
 
 /// The comment `config --print-default` writes above each top-level table.
 pub const TABLE_COMMENTS: &[(&str, &str)] = &[
-    ("electrics", "The electrical tissue (grid, conductivity, dt, scheme) and the rigid pre-run that makes the initial condition (protocol, t_end)."),
+    ("tissue", "The electrical tissue of the pre-run and the coupled run: grid, rigid conductivity [Dxx, Dyy], time step, reaction scheme, Aliev-Panfilov kernel."),
+    ("prerun", "The rigid pre-run that makes the initial condition: the spiral-initiation protocol, its length t_end, its float type."),
     ("ionic", "The ionic model: model = \"aliev-panfilov\", \"mitchell-schaeffer\", \"fenton-karma\", \"bueno-orovio\" or \"luo-rudy-1991\", with its parameters (fenton-karma, bueno-orovio: a published set, preset = \"...\", and keys overriding it)."),
     ("coupling", "The coupled run: mechanics every mechanics_interval electrical steps, its length t_end, the conductivity in the deformed tissue, the fibres."),
     ("activation", "The activation law gamma(v): kind = \"linear\" (gamma = -beta v), \"saturating\" (gamma = -gamma_max tanh(beta v / gamma_max)) or \"normalised\" (gamma = -beta clamp((v - v_rest) / (v_peak - v_rest), 0, 1)); --beta sets beta."),
@@ -535,9 +631,9 @@ impl Resolution {
         };
         let mut config = Config::default();
         let nodes = (200.0 / h) as usize;
-        config.electrics.grid =
+        config.tissue.grid =
             Grid::try_new(nodes, nodes, h, [-100.0, -100.0]).expect("a valid grid");
-        config.electrics.dt = dt;
+        config.tissue.dt = dt;
         config.coupling.mechanics_interval = (1.0 / dt).round() as usize;
         config.mechanics.spacing = (mechanics_spacing / h) as usize;
         config

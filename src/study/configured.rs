@@ -33,8 +33,8 @@ pub const RUN_BYTES_PER_NODE: u64 = 2048;
 /// # Errors
 /// As [`host::ensure_memory`].
 pub fn ensure_run_fits(config: &Config) -> Result<()> {
-    let nodes = config.electrics.grid.len() as u64;
-    host::ensure_memory("run: [electrics.grid] nx x ny", nodes, RUN_BYTES_PER_NODE)?;
+    let nodes = config.tissue.grid.len() as u64;
+    host::ensure_memory("run: [tissue.grid] nx x ny", nodes, RUN_BYTES_PER_NODE)?;
     let intervals = CaseSettings::from_config(config).intervals(config.mechanics_dt());
     host::ensure_memory(
         "run: the recorded mechanics intervals, [coupling] t_end / (dt x mechanics_interval)",
@@ -64,7 +64,7 @@ pub fn paper_stepper(config: &Config) -> Result<PaperStepper> {
 }
 
 /// As [`paper_stepper`], with the electrical fields in `T`: Aliev–Panfilov of
-/// `[ionic]` with `[electrics] kernel`, the neo-Hookean `[material]`, the linear
+/// `[ionic]` with `[tissue] kernel`, the neo-Hookean `[material]`, the linear
 /// `[activation]`, the `[sac]`.
 ///
 /// # Errors
@@ -86,7 +86,7 @@ pub fn paper_stepper_in<T: Real>(config: &Config) -> Result<PaperStepper<T>> {
             config.activation.name()
         )));
     };
-    let model = model.configured_in::<T>(config.electrics.kernel);
+    let model = model.configured_in::<T>(config.tissue.kernel);
     coupled_stepper(config, model, ActiveStrain::new(passive, volumetric), law)
 }
 

@@ -38,7 +38,9 @@ pub use case::{
     run_case_observed_with, run_case_with, Case, CaseSettings, Origin, Restart, RunEvent,
     RunSummary, RUN_CHECKPOINT,
 };
-pub use config::{Config, Coupling, Output, Resolution, MOVED_KEYS, TABLE_COMMENTS};
+pub use config::{
+    current_path, Config, Coupling, Output, Resolution, ELECTRICS_KEYS, MOVED_KEYS, TABLE_COMMENTS,
+};
 pub use configured::{
     ensure_run_fits, paper_stepper, paper_stepper_in, run_case, run_case_observed, simulate,
     simulate_observed, PaperStepper, SimulateOptions, RUN_BYTES_PER_INTERVAL, RUN_BYTES_PER_NODE,

@@ -359,7 +359,7 @@ pub trait IonicVisitor {
 }
 
 /// Runs `visitor` with the ionic model of `config` (`[ionic]`, and for Aliev–Panfilov
-/// `[electrics] kernel`) in precision `precision`: the one place where the model and
+/// `[tissue] kernel`) in precision `precision`: the one place where the model and
 /// the float type are chosen.
 ///
 /// # Errors
@@ -373,7 +373,7 @@ pub fn with_ionic_model<V: IonicVisitor>(
         config.ionic.validate()?;
         match &config.ionic {
             IonicChoice::AlievPanfilov(m) => {
-                visitor.visit(m.configured_in::<T>(config.electrics.kernel))
+                visitor.visit(m.configured_in::<T>(config.tissue.kernel))
             }
             IonicChoice::MitchellSchaeffer(m) => visitor.visit::<T, _>(*m),
             IonicChoice::FentonKarma(m) => visitor.visit::<T, _>(m.parameters),
@@ -529,14 +529,14 @@ where
 {
     let cfg = &config.coupling;
     let setup = CoupledSetup {
-        grid: config.electrics.grid,
+        grid: config.tissue.grid,
         spacing: config.mechanics.spacing,
         conductivity: cfg.conductivity,
         fibres: FibreField::uniform(Vec2::new(cfg.fibre[0], cfg.fibre[1]))?,
         stepping: Stepping {
-            dt: config.electrics.dt,
+            dt: config.tissue.dt,
             mechanics_interval: cfg.mechanics_interval,
-            scheme: config.electrics.scheme,
+            scheme: config.tissue.scheme,
         },
         newton: config.mechanics.newton_options(),
     };

@@ -1,4 +1,4 @@
-//! The cached rigid initial condition (`cardiomech init`): the pre-run of `[electrics]`,
+//! The cached rigid initial condition (`cardiomech init`): the pre-run of `[prerun]`,
 //! the spiral it leaves measured, and one cache per configuration.
 
 use std::path::Path;
@@ -8,7 +8,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::coupled::state_arrays;
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
-use crate::electrics::protocol::Prerun;
 use crate::electrics::tissue::TissueState;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -73,7 +72,7 @@ pub const INIT_STATE: &str = "state.chk";
 /// measured.
 const PERIOD_WINDOW: f64 = 150.0;
 
-/// Runs the rigid pre-run of `config.electrics`, measures the spiral, and writes into
+/// Runs the rigid pre-run of `config.prerun` on `config.tissue`, measures the spiral, and writes into
 /// `out`: `state.chk` (checkpoint), `summary.json`, `v.npy` and one NPY per ionic state
 /// (`w.npy` for Aliev–Panfilov; shape `(ny, nx)`), `v.png`, `w.png`.
 ///
@@ -88,14 +87,13 @@ pub fn run_init(config: &Config, out: &Path) -> Result<(TissueState, InitSummary
 /// [`run_init`] for a caller that holds the lock of `out` (or of a folder above it).
 fn run_init_locked(config: &Config, out: &Path) -> Result<(TissueState, InitSummary)> {
     config.validate()?;
-    let nodes = config.electrics.grid.len() as u64;
-    host::ensure_memory("init: [electrics.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
+    let nodes = config.tissue.grid.len() as u64;
+    host::ensure_memory("init: [tissue.grid] nx x ny", nodes, INIT_BYTES_PER_NODE)?;
     create_dir(out)?;
     let start = Instant::now();
-    let prerun = &config.electrics;
     let state = prerun_state(config)?;
     let seconds = start.elapsed().as_secs_f64();
-    let grid = prerun.grid;
+    let grid = config.tissue.grid;
     let summary = measure_spiral(config, &state, seconds)?;
     let w = state.state_field(0);
     write_checkpoint(
@@ -121,18 +119,14 @@ fn run_init_locked(config: &Config, out: &Path) -> Result<(TissueState, InitSumm
     Ok((state, summary))
 }
 
-/// The state at the end of the rigid pre-run of `config` (`[electrics]` with the model
-/// of `[ionic]`, in `[electrics] precision`), in `f64`, without measuring or writing
+/// The state at the end of the rigid pre-run of `config` (`[prerun]` on `[tissue]` with
+/// the model of `[ionic]`, in `[prerun] precision`), in `f64`, without measuring or writing
 /// anything (see [`run_init`]).
 ///
 /// # Errors
-/// Invalid model parameters; those of [`Prerun::run_with`].
+/// Invalid model parameters; those of [`Prerun::run_with`](crate::electrics::Prerun::run_with).
 pub fn prerun_state(config: &Config) -> Result<TissueState> {
-    with_ionic_model(
-        config,
-        config.electrics.precision,
-        PrerunOf(&config.electrics),
-    )
+    with_ionic_model(config, config.prerun.precision, PrerunOf(config))
 }
 
 /// Folder of an `init` directory that holds the caches of other configurations, one
@@ -142,7 +136,7 @@ pub const OTHER_CONFIGURATIONS: &str = "by-config";
 /// The cached initial condition of `config` in `dir`, computed if missing, and never
 /// written over a cache of another configuration:
 ///
-/// * `dir/state.chk` if it was made with the same `[electrics]` configuration (the
+/// * `dir/state.chk` if it was made with the same `[tissue]`, `[prerun]` and `[ionic]` (the
 ///   kernel resolved, [`Config::resolved`]);
 /// * else `dir/by-config/<digest>/state.chk` ([`OTHER_CONFIGURATIONS`]; `<digest>` the 16
 ///   hex digits of [`crate::io::checkpoint::digest`] of that configuration) if present;
@@ -200,7 +194,7 @@ fn read_init_file(config: &Config, path: &Path, key: &str) -> Result<Option<Tiss
     if chk.meta.config != key {
         return Ok(None);
     }
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let v = chk.array_of_len(state_arrays::V, grid.len())?.to_vec();
     let states = chk.array(state_arrays::STATES)?.to_vec();
     let fields = FromFields {
@@ -213,13 +207,12 @@ fn read_init_file(config: &Config, path: &Path, key: &str) -> Result<Option<Tiss
 }
 
 fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<InitSummary> {
-    let grid = config.electrics.grid;
+    let grid = config.tissue.grid;
     let probe = config.output.probes.first().copied().unwrap_or([0.0, 0.0]);
     let node = nearest_node(&grid, probe);
-    let prerun = &config.electrics;
     let window = with_ionic_model(
         config,
-        prerun.precision,
+        config.prerun.precision,
         PeriodAt {
             config,
             state,
@@ -244,7 +237,7 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         probe,
         seconds,
         kernel: matches!(config.ionic, IonicChoice::AlievPanfilov(_))
-            .then(|| prerun.kernel.resolve()),
+            .then(|| config.tissue.kernel.resolve()),
         cpu: Cpu::host().model_name.clone(),
     })
 }
@@ -273,13 +266,17 @@ impl IonicVisitor for FromFields {
 }
 
 /// Runs the pre-run of a model in its precision, the state returned in `f64`.
-struct PrerunOf<'a>(&'a Prerun);
+struct PrerunOf<'a>(&'a Config);
 
 impl IonicVisitor for PrerunOf<'_> {
     type Output = TissueState;
 
     fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<TissueState> {
-        self.0.run_with(model)?.to_precision()
+        let config = self.0;
+        config
+            .prerun
+            .run_with(&config.tissue, model)?
+            .to_precision()
     }
 }
 
@@ -309,8 +306,8 @@ impl IonicVisitor for PeriodAt<'_> {
     type Output = Window;
 
     fn visit<T: Real, M: IonicModel<T> + Clone>(self, model: M) -> Result<Window> {
-        let grid = self.config.electrics.grid;
-        let mut stepper = self.config.electrics.stepper_with(model)?;
+        let grid = self.config.tissue.grid;
+        let mut stepper = self.config.tissue.stepper_with(model)?;
         let mut window: TissueState<T> = self.state.to_precision()?;
         let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
         upstrokes.push(window.t(), window.v()[self.node].widen())?;

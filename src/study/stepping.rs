@@ -102,7 +102,7 @@ impl SteppedCase {
     }
 
     /// The time of one mechanics interval, `[coupling] mechanics_interval x
-    /// [electrics] dt`.
+    /// [tissue] dt`.
     pub fn mechanics_dt(&self) -> f64 {
         self.inner.parts().mechanics_dt
     }

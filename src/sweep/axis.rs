@@ -8,13 +8,15 @@ use serde::{Deserialize, Serialize};
 
 use super::ParamRange;
 use crate::error::{Error, Result};
-use crate::study::Config;
+use crate::study::{current_path, Config};
 
 /// A numeric configuration key that a sweep varies: `beta` (the activation law's
 /// contraction ratio, [`Config::set_beta`]), `gs` (the SAC conductance,
 /// [`Config::set_gs`]) — the axes of the paper's map — or any other number of the
 /// configuration, as its dotted TOML path (`ionic.tau_si`, `material.passive.mu`,
-/// `coupling.mechanics_interval`; `cardiomech config --print-default` lists them).
+/// `coupling.mechanics_interval`; `cardiomech config --print-default` lists them). A
+/// path of the older `[electrics]` table (`electrics.dt`) names the key where it is now
+/// (`tissue.dt`, [`crate::study::current_path`]) and keeps its spelling in the outputs.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(into = "String", try_from = "String")]
 pub struct SweepKey(String);
@@ -35,6 +37,12 @@ impl SweepKey {
         &self.0
     }
 
+    /// The key's dotted path in the current layout ([`current_path`]: `electrics.dt` is
+    /// `tissue.dt`).
+    pub fn path(&self) -> std::borrow::Cow<'_, str> {
+        current_path(&self.0)
+    }
+
     /// The key's value in `config`.
     ///
     /// # Errors
@@ -44,9 +52,9 @@ impl SweepKey {
         match self.0.as_str() {
             "beta" => Ok(config.beta()),
             "gs" => Ok(config.gs()),
-            path => {
+            _ => {
                 let table = complete_table(config);
-                match lookup(&table, path) {
+                match lookup(&table, &self.path()) {
                     Some(toml::Value::Float(x)) => Ok(*x),
                     Some(toml::Value::Integer(n)) => Ok(*n as f64),
                     Some(other) => Err(self.error(format!(
@@ -75,9 +83,9 @@ impl SweepKey {
                 config.set_gs(value);
                 Ok(())
             }
-            path => {
+            _ => {
                 let mut table = complete_table(config);
-                let slot = lookup_mut(&mut table, path)
+                let slot = lookup_mut(&mut table, &self.path())
                     .ok_or_else(|| self.error("is not a key of this configuration".into()))?;
                 *slot = match slot {
                     toml::Value::Float(_) => toml::Value::Float(value),

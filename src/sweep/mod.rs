@@ -237,9 +237,9 @@ impl Sweep {
         host::ensure_threads("jobs", options.jobs)?;
         host::ensure_threads("threads", options.threads)?;
         let jobs = options.jobs.min(self.plan.len()) as u64;
-        let nodes = self.plan.config.electrics.grid.len() as u64;
+        let nodes = self.plan.config.tissue.grid.len() as u64;
         host::ensure_memory(
-            "sweep: min(--jobs, points) runs of [electrics.grid] nx x ny at once",
+            "sweep: min(--jobs, points) runs of [tissue.grid] nx x ny at once",
             nodes.saturating_mul(jobs),
             RUN_BYTES_PER_NODE,
         )?;
@@ -296,13 +296,13 @@ impl Sweep {
 
     fn intervals_per_point(&self) -> u64 {
         let c = &self.plan.config;
-        let mechanics_dt = c.electrics.dt * c.coupling.mechanics_interval as f64;
+        let mechanics_dt = c.tissue.dt * c.coupling.mechanics_interval as f64;
         (c.coupling.t_end / mechanics_dt).round() as u64
     }
 
     /// The initial condition of every point of `todo`, cached in `dir`
     /// ([`load_or_run_init`]) and keyed by its pre-run ([`Config::init_key`](crate::study::Config::init_key)): one for
-    /// the paper's map, one per value of a swept key of `[electrics]` or `[ionic]`.
+    /// the paper's map, one per value of a swept key of `[tissue]`, `[prerun]` or `[ionic]`.
     fn initial_conditions(&self, todo: &[Point], dir: &Path) -> Result<Inits> {
         let mut inits = Inits::new();
         for point in todo {

@@ -62,7 +62,7 @@ impl SweepPlan {
                 "a sweep varies one or two keys (--over KEY=start:stop:step, at most twice)".into(),
             ));
         };
-        if y.as_ref().is_some_and(|y| y.key == x.key) {
+        if y.as_ref().is_some_and(|y| y.key.path() == x.key.path()) {
             return Err(Error::Config(format!(
                 "sweep key `{}` is swept twice",
                 x.key

@@ -9,9 +9,9 @@ use cardiomech::Grid;
 /// hundred milliseconds of stepping.
 pub fn small_config() -> Config {
     let mut config = Config::default();
-    config.electrics.grid = Grid::try_new(40, 40, 2.0, [-40.0, -40.0]).unwrap();
-    config.electrics.t_end = 60.0;
-    config.electrics.protocol = Protocol::BrokenWave(BrokenWave {
+    config.tissue.grid = Grid::try_new(40, 40, 2.0, [-40.0, -40.0]).unwrap();
+    config.prerun.t_end = 60.0;
+    config.prerun.protocol = Protocol::BrokenWave(BrokenWave {
         segments: Segments {
             excited: Region {
                 x: [-16.0, 16.0],
@@ -39,7 +39,7 @@ pub fn small_config() -> Config {
 #[allow(dead_code)] // not every test crate that includes this module uses it
 pub fn multi_band_config() -> Config {
     let mut config = small_config();
-    config.electrics.grid = Grid::try_new(64, 512, 2.0, [-64.0, -512.0]).unwrap();
+    config.tissue.grid = Grid::try_new(64, 512, 2.0, [-64.0, -512.0]).unwrap();
     config
 }
 
@@ -50,7 +50,7 @@ pub fn band_layouts(config: &Config) -> [(usize, usize); 2] {
     [1, 2].map(|threads| {
         in_pool(threads, || {
             config
-                .electrics
+                .tissue
                 .paper_stepper_in::<f64>()
                 .unwrap()
                 .band_layout()
