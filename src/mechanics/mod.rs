@@ -22,6 +22,8 @@
 //! CG path works in the zero-mean subspace directly. See `docs/mechanics.md`.
 
 pub mod assembly;
+mod element;
+mod kernels;
 pub mod lattice;
 pub mod linear;
 pub mod newton;

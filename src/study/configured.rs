@@ -14,10 +14,10 @@ use crate::ionic::{AlievPanfilov, IonicModel};
 use crate::kinematics::{ActivationLaw, LinearActivation};
 use crate::real::Real;
 
-use super::case::{another_case, run_case_locked};
 use super::models::{
     coupled_stepper, with_stepper, ActivationChoice, IonicChoice, MaterialChoice, StepperVisitor,
 };
+use super::restart::{another_case, run_case_locked};
 use super::{Case, CaseSettings, Config, Restart, RunEvent, RunSummary, Simulation};
 
 /// Memory estimate of one coupled run per electrical node (bytes; mechanics, transfer,

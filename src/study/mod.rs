@@ -8,7 +8,9 @@
 //! |---|---|
 //! | `config` | [`Config`]: the TOML configuration of a study |
 //! | `prerun` | the cached rigid initial condition: [`run_init`], [`load_or_run_init`] |
-//! | `case` | one coupled case of any models: [`Case`], [`CaseSettings`], [`run_case_with`] |
+//! | `case` | one coupled case of any models, checkpointed and resumed bitwise: [`Case`] |
+//! | `settings` | what a case runs with and reports: [`CaseSettings`], [`RunSummary`] |
+//! | `restart` | a case in its output folder: [`run_case_with`], [`Restart`], [`Origin`], [`RunEvent`] |
 //! | `recorder` | [`RunRecorder`]: the `Cmax`, probe and area-change recording, checkpointable |
 //! | `measurements` | [`Measurements`]: the spiral tips, the pseudo-ECG and the activation maps of every case, checkpointable |
 //! | `outputs` | the files: pictures, probes, VTK, JSON, state checkpoints |
@@ -31,13 +33,12 @@ mod outputs;
 mod prerun;
 mod quasi_static;
 mod recorder;
+mod restart;
+mod settings;
 mod simulation;
 mod stepping;
 
-pub use case::{
-    run_case_observed_with, run_case_with, Case, CaseSettings, Origin, Restart, RunEvent,
-    RunSummary, RUN_CHECKPOINT,
-};
+pub use case::Case;
 pub use config::{
     current_path, Config, Coupling, Output, Resolution, ELECTRICS_KEYS, MOVED_KEYS, TABLE_COMMENTS,
 };
@@ -60,5 +61,9 @@ pub use prerun::{
 };
 pub use quasi_static::{solve_potential, MechanicsSolution};
 pub use recorder::RunRecorder;
+pub use restart::{
+    run_case_observed_with, run_case_with, Origin, Restart, RunEvent, RUN_CHECKPOINT,
+};
+pub use settings::{CaseSettings, RunSummary};
 pub use simulation::Simulation;
 pub use stepping::SteppedCase;
