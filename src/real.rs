@@ -68,6 +68,15 @@ pub trait Real:
     /// (`|x| < 2^125` in `f32`, `2^1021` in `f64`; `M` per type, with the sign carried
     /// through the wrapping subtraction).
     fn recip_seed(self) -> Self;
+
+    /// The bits of `|x|` as an unsigned integer: for every non-NaN `x` they order as
+    /// `|x|` does, and a NaN's are above those of infinity, so `|x| <= b` is
+    /// `abs_bits(x) <= abs_bits(b)` for every `x` and finite `b` (a comparison that
+    /// reduces with an integer `max`, NaN included).
+    fn abs_bits(self) -> Self::Bits;
+
+    /// The unsigned integer of the type's width ([`Real::abs_bits`]).
+    type Bits: Copy + Ord + Default + Send + Sync + std::fmt::Debug;
 }
 
 impl Real for f64 {
@@ -90,6 +99,13 @@ impl Real for f64 {
     #[inline(always)]
     fn recip_seed(self) -> f64 {
         f64::from_bits(0x7FDE_6238_22FC_16E6_u64.wrapping_sub(self.to_bits()))
+    }
+
+    type Bits = u64;
+
+    #[inline(always)]
+    fn abs_bits(self) -> u64 {
+        self.to_bits() & !(1 << 63)
     }
 }
 
@@ -114,6 +130,13 @@ impl Real for f32 {
     #[inline(always)]
     fn recip_seed(self) -> f32 {
         f32::from_bits(0x7EF3_11C2_u32.wrapping_sub(self.to_bits()))
+    }
+
+    type Bits = u32;
+
+    #[inline(always)]
+    fn abs_bits(self) -> u32 {
+        self.to_bits() & !(1 << 31)
     }
 }
 

@@ -97,7 +97,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{division_free, is_bounded, IonicModel, Kernel, Scheme};
+use super::{division_free, BoundCheck, IonicModel, Kernel, Scheme};
 use crate::error::{ensure_finite, ensure_non_negative, ensure_positive, Error, Result};
 use crate::real::Real;
 
@@ -478,10 +478,13 @@ impl<T: Real> Coefficients<T> {
 }
 
 /// One cell update `(v, w, source) -> (v_new, w_new)` applied over a batch (`w`
-/// updated in place); returns whether every new value [`is_bounded`], checked in
-/// registers. Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch; `cell` is
-/// inlined into each version and the loop autovectorised (8 lanes per AVX-512
-/// instruction in `f64`, 16 in `f32`).
+/// updated in place); returns whether every new value
+/// [`is_bounded`](super::is_bounded), checked as the largest [`Real::abs_bits`]
+/// ([`BoundCheck`]: two integer operations per value where a float compare and a mask
+/// reduction made the row 5–15 % slower on AMD Zen 5, `docs/electrics.md` §10).
+/// Compiled for AVX-512, AVX2+FMA and NEON with runtime dispatch; `cell` is inlined
+/// into each version and the loop autovectorised (8 lanes per AVX-512 instruction in
+/// `f64`, 16 in `f32`).
 #[cardiomech_simd::dispatch]
 fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     cell: F,
@@ -490,12 +493,13 @@ fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     w: &mut [T],
     v_new: &mut [T],
 ) -> bool {
-    let mut bounded = true;
+    let mut check = BoundCheck::new();
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = cell(vc, *wc, s);
-        bounded &= is_bounded(*vn) & is_bounded(*wc);
+        check.add(*vn);
+        check.add(*wc);
     }
-    bounded
+    check.all_bounded()
 }
 
 impl<T: Real> IonicModel<T> for AlievPanfilov<T> {

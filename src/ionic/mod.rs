@@ -265,10 +265,50 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
 }
 
 /// Whether every value satisfies `|x| <= BLOW_UP_BOUND` (false for NaN). Branch-free,
-/// autovectorised.
+/// autovectorised ([`BoundCheck`]).
 #[cardiomech_simd::dispatch]
 pub fn all_bounded<T: Real>(values: &[T]) -> bool {
-    values.iter().fold(true, |ok, &x| ok & is_bounded(x))
+    let mut check = BoundCheck::new();
+    for &x in values {
+        check.add(x);
+    }
+    check.all_bounded()
+}
+
+/// [`is_bounded`] of many values, for the kernels' loops: the largest
+/// [`Real::abs_bits`] seen, compared with the bound's once at the end (the same answer
+/// as `is_bounded` of each value, NaN included, at two integer operations per value).
+#[derive(Clone, Copy, Debug)]
+pub struct BoundCheck<T: Real> {
+    worst: T::Bits,
+}
+
+impl<T: Real> BoundCheck<T> {
+    /// Nothing seen yet.
+    #[inline(always)]
+    pub fn new() -> Self {
+        Self {
+            worst: T::Bits::default(),
+        }
+    }
+
+    /// Sees `x`.
+    #[inline(always)]
+    pub fn add(&mut self, x: T) {
+        self.worst = self.worst.max(x.abs_bits());
+    }
+
+    /// Whether every value seen [`is_bounded`].
+    #[inline(always)]
+    pub fn all_bounded(&self) -> bool {
+        self.worst <= T::narrow(BLOW_UP_BOUND).abs_bits()
+    }
+}
+
+impl<T: Real> Default for BoundCheck<T> {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// The per-cell scratch of the generic steps: on the stack for up to `STACK` entries
@@ -415,6 +455,58 @@ impl<T: Real> Decay<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `BoundCheck` of a set of values is `is_bounded` of each, at the bound, just
+    /// beyond it, at the special values and over a sweep of magnitudes and signs.
+    fn check_agrees<T: Real>(up: impl Fn(T) -> T, down: impl Fn(T) -> T) {
+        let b = T::narrow(BLOW_UP_BOUND);
+        let mut values = vec![
+            T::zero(),
+            -T::zero(),
+            b,
+            -b,
+            up(b),
+            -up(b),
+            down(b),
+            T::narrow(f64::NAN),
+            T::narrow(-f64::NAN),
+            T::narrow(f64::INFINITY),
+            T::narrow(f64::NEG_INFINITY),
+            T::narrow(1e-310),
+        ];
+        values.extend(
+            (-40..40).map(|e| T::narrow(1.7f64.powi(e) * if e % 2 == 0 { 1.0 } else { -1.0 })),
+        );
+        for &x in &values {
+            let mut one = BoundCheck::new();
+            one.add(x);
+            assert_eq!(one.all_bounded(), is_bounded(x), "{x:?}");
+            for &y in &values {
+                let mut two = BoundCheck::new();
+                two.add(x);
+                two.add(y);
+                assert_eq!(
+                    two.all_bounded(),
+                    is_bounded(x) && is_bounded(y),
+                    "{x:?} {y:?}"
+                );
+            }
+        }
+        assert_eq!(all_bounded(&values), values.iter().all(|&x| is_bounded(x)));
+        assert!(BoundCheck::<T>::new().all_bounded());
+    }
+
+    #[test]
+    fn the_bound_check_is_is_bounded_of_every_value() {
+        check_agrees::<f64>(
+            |x| f64::from_bits(x.to_bits() + 1),
+            |x| f64::from_bits(x.to_bits() - 1),
+        );
+        check_agrees::<f32>(
+            |x| f32::from_bits(x.to_bits() + 1),
+            |x| f32::from_bits(x.to_bits() - 1),
+        );
+    }
 
     /// Two gates and one plain state; the first gate's `tau` switches between two
     /// values with `v` (piecewise constant, as in Fenton–Karma), the second's varies
