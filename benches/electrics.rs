@@ -167,8 +167,7 @@ fn tensor_step(c: &mut Criterion) {
     let tensor = TensorDiffusion::from_nodal(grid, &kxx, &kyy, &kxy).unwrap();
     let mut sac = SacSource::new(
         StretchActivatedCurrent::try_new(0.3, SacForm::Invariant).unwrap(),
-        grid.nx(),
-        grid.ny(),
+        &grid,
     );
     sac.update(&ic);
     let model = AlievPanfilov::default();

@@ -149,7 +149,7 @@ impl StretchedTissue {
         let grid = Grid::try_new(16, 12, 1.0, [0.0, 0.0]).unwrap();
         let deformation = common::uniform_deformation(grid, [lambda, 0.0, 0.0, 1.0]);
         let sac = StretchActivatedCurrent::try_new(GS, SacForm::Invariant).unwrap();
-        let mut source = SacSource::new(sac, grid.nx(), grid.ny());
+        let mut source = SacSource::new(sac, &grid);
         source.update(deformation.fibre_invariant());
         let diffusion = cardiomech::fd::ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
         let stepper = TissueStepper::try_new(

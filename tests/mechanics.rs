@@ -226,6 +226,30 @@ fn newton_converges_quadratically() {
     }
 }
 
+/// A solver planned for one lattice refuses a problem on another, also one of the same
+/// size (its geometry would be silently wrong), naming it; the displacement untouched.
+#[test]
+fn a_solver_refuses_a_problem_on_another_lattice() {
+    let g = grid(8, 8);
+    let problem =
+        MechanicsProblem::try_new(g, PaperMaterial::paper(), FibreField::paper()).unwrap();
+    let mut newton = NewtonSolver::try_new(&problem, options(LinearSolverKind::FftCg)).unwrap();
+    for other in [
+        Grid::try_new(8, 8, 2.0 * g.h(), g.origin()).unwrap(),
+        Grid::try_new(16, 4, g.h(), g.origin()).unwrap(),
+    ] {
+        let other =
+            MechanicsProblem::try_new(other, PaperMaterial::paper(), FibreField::paper()).unwrap();
+        let mut u = vec![0.25; 2 * g.len()];
+        let err = newton.solve(&other, &mut u).unwrap_err();
+        assert!(matches!(err, Error::ShapeMismatch { .. }), "{err}");
+        assert!(err.to_string().contains("mechanics problem"), "{err}");
+        assert!(u.iter().all(|&x| x == 0.25));
+    }
+    let mut u = vec![0.0; 2 * g.len()];
+    newton.solve(&problem, &mut u).unwrap();
+}
+
 /// The unconstrained tangent on a small grid has exactly two zero eigenvalues (the
 /// translations): no checkerboard or hourglass mode.
 #[test]

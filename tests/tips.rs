@@ -266,6 +266,28 @@ fn the_tracker_resumes_from_a_checkpoint_bit_for_bit() {
     assert!(err.contains("tips"), "{err}");
 }
 
+/// A checkpoint may hold ids up to 2^53: the statistics are sized by the rows, so a
+/// large id is not an allocation of that size (it was: an abort).
+#[test]
+fn restored_tips_with_a_huge_id_give_their_statistics() {
+    let grid = Grid::try_new(64, 64, 1.0, [-32.0, -32.0]).unwrap();
+    let id = 2f64.powi(52);
+    let chk = Checkpoint::new(Metadata::new("test", grid, 0.0, 0))
+        .with_array("tips_next_id", vec![id + 1.0])
+        .with_array("tips_rows", vec![0.0, id, 1.0, 0.5, 0.5, 0.5, 0.5, 0.0])
+        .with_array("tips_events", vec![0.0, 0.0, id, -1.0])
+        .with_array("tips_live", vec![])
+        .with_array("tips_counts", vec![0.0, 1.0]);
+    let mut tracker =
+        TipTracker::try_new(PhaseSingularities::try_new(grid, REF).unwrap(), 4.0).unwrap();
+    tracker
+        .restore(&chk, std::path::Path::new("tips.chk"))
+        .unwrap();
+    let stats = tracker.statistics();
+    assert_eq!(stats.len(), 1);
+    assert_eq!(stats[0].id, id as u64);
+}
+
 #[test]
 fn kasa_fit_recovers_a_circle_from_an_arc() {
     let pts: Vec<[f64; 2]> = (0..20)

@@ -161,7 +161,7 @@ impl<T: Real, M: IonicModel<T>, E: StrainEnergy, A: ActivationLaw> CoupledSteppe
                 v_coarse: coarse.zeros(),
                 gamma: coarse.zeros(),
             },
-            sac: SacSource::new(sac, grid.nx(), grid.ny()),
+            sac: SacSource::new(sac, &grid),
             transfer,
             conduction,
             fibres,

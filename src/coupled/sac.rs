@@ -16,6 +16,7 @@
 use rayon::prelude::*;
 
 use crate::electrics::tissue::Source;
+use crate::grid::Grid;
 use crate::real::Real;
 pub use crate::sac::{SacForm, StretchActivatedCurrent};
 
@@ -30,12 +31,12 @@ pub struct SacSource<T: Real = f64> {
 }
 
 impl<T: Real> SacSource<T> {
-    /// A source with zero conductance on a grid of `nx * ny` nodes.
-    pub fn new(sac: StretchActivatedCurrent, nx: usize, ny: usize) -> Self {
+    /// A source with zero conductance on the nodes of the electrical `grid`.
+    pub fn new(sac: StretchActivatedCurrent, grid: &Grid) -> Self {
         Self {
             sac,
-            nx,
-            conductance: vec![T::zero(); nx * ny],
+            nx: grid.nx(),
+            conductance: vec![T::zero(); grid.len()],
         }
     }
 
@@ -43,8 +44,13 @@ impl<T: Real> SacSource<T> {
     /// in parallel).
     ///
     /// # Panics
-    /// If the source was made with `nx = 0` ([`SacSource::new`]).
+    /// If `ic` does not have one value per node of the source's grid.
     pub fn update(&mut self, ic: &[f64]) {
+        assert_eq!(
+            ic.len(),
+            self.conductance.len(),
+            "SacSource::update: one Ic per node of the grid"
+        );
         let sac = self.sac;
         self.conductance
             .par_chunks_mut(self.nx)
@@ -116,8 +122,8 @@ mod tests {
     #[test]
     fn the_default_reversal_is_the_papers_bit_for_bit() {
         let sac = StretchActivatedCurrent::try_new(0.2, SacForm::Invariant).unwrap();
-        let mut source = SacSource::<f64>::new(sac, 4, 1);
-        source.update(&[1.3, 1.0, 1.01, 2.0]);
+        let mut source = SacSource::<f64>::new(sac, &Grid::try_new(4, 4, 1.0, [0.0, 0.0]).unwrap());
+        source.update(&[[1.3, 1.0, 1.01, 2.0]; 4].concat());
         let v = [0.1, 0.5, 0.97, -0.2];
         let mut out = [0.25; 4];
         source.add_row(0.0, 0, &v, &mut out);

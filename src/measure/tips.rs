@@ -330,13 +330,14 @@ impl TipTracker {
     /// The statistics of every tip seen, by id.
     pub fn statistics(&self) -> Vec<TipStatistics> {
         let grid = *self.grid();
-        let mut by_id: Vec<Vec<&TipRow>> = vec![Vec::new(); self.next_id as usize];
+        // by id, in increasing order; sized by the rows, not by the ids (a restored
+        // checkpoint may hold any id below 2^53)
+        let mut by_id: std::collections::BTreeMap<u64, Vec<&TipRow>> = Default::default();
         for row in &self.rows {
-            by_id[row.id as usize].push(row);
+            by_id.entry(row.id).or_default().push(row);
         }
         by_id
-            .iter()
-            .filter(|rows| !rows.is_empty())
+            .values()
             .map(|rows| {
                 let id = rows[0].id;
                 statistics(&grid, rows, self.live.iter().any(|l| l.id == id))

@@ -114,6 +114,8 @@ impl NewtonReport {
 #[derive(Debug)]
 pub struct NewtonSolver {
     options: NewtonOptions,
+    /// The grid of the lattice it was planned for.
+    grid: crate::grid::Grid,
     assembler: Assembler,
     linear: LinearSolver,
     /// `C h` of the strain-equivalent residual.
@@ -145,6 +147,7 @@ impl NewtonSolver {
         let modulus = crate::error::ensure_positive("reference modulus max|dP/dF(I)|", modulus)?;
         Ok(Self {
             options,
+            grid: *lattice.grid(),
             force_scale: modulus * lattice.grid().h(),
             step: vec![0.0; lattice.n_dofs()],
             trial: vec![0.0; lattice.n_dofs()],
@@ -182,16 +185,22 @@ impl NewtonSolver {
     /// if `J <= 0` at the initial guess or at every trial of a line search;
     /// [`Error::NonFiniteResidual`] likewise for a NaN/inf residual;
     /// [`Error::NoConvergence`] after `max_iterations` (the report stays available in
-    /// [`NewtonSolver::report`]); [`Error::LinearSolver`] if the tangent is singular.
-    ///
-    /// # Panics
-    /// If `problem` is on a smaller lattice than the one the solver was planned for
-    /// ([`NewtonSolver::try_new`]).
+    /// [`NewtonSolver::report`]); [`Error::LinearSolver`] if the tangent is singular;
+    /// [`Error::ShapeMismatch`] if `problem` is on another lattice than the one the
+    /// solver was planned for ([`NewtonSolver::try_new`]).
     pub fn solve<E: StrainEnergy>(
         &mut self,
         problem: &MechanicsProblem<E>,
         u: &mut [f64],
     ) -> Result<&NewtonReport> {
+        let grid = problem.lattice().grid();
+        if *grid != self.grid {
+            return Err(Error::ShapeMismatch {
+                what: "mechanics problem",
+                expected: format!("the lattice the solver was planned for, {:?}", self.grid),
+                found: format!("{grid:?}"),
+            });
+        }
         if u.len() != self.step.len() {
             return Err(Error::ShapeMismatch {
                 what: "displacement",
