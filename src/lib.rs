@@ -15,7 +15,7 @@
 //! | [`ionic`] | the [`ionic::IonicModel`] trait, the Aliev–Panfilov model and its kernel variants |
 //! | [`host`] | the machine: the CPU's identity (from which kernel variants are chosen), limits on threads and memory |
 //! | [`real`] | the float types (`f64`, `f32`) of the rigid electrical path |
-//! | [`electrics`] | the tissue stepper, spiral initiation, observables |
+//! | [`electrics`] | the tissue stepper, the configured tissue and pre-run ([`electrics::Tissue`], [`electrics::Prerun`]), spiral initiation, observables |
 //! | [`kinematics`] | `F = Fe Fo`, activation laws |
 //! | [`constitutive`] | strain energies and the active-strain composition |
 //! | [`mechanics`] | the periodic quasi-static solver |
@@ -27,7 +27,7 @@
 //! | [`analysis`] | cross-correlation `Cmax(t)`, indicators, classification |
 //! | [`measure`] | what researchers measure on a run: spiral tips over time, the pseudo-ECG, activation times and conduction velocity |
 //! | [`study`] | configuration, the cached initial condition, one coupled case of any models (record, checkpoint, resume, outputs) |
-//! | [`sweep`] | the `(beta, Gs)` stability map: resumable, parallel, sharded |
+//! | [`sweep`] | the `(beta, Gs)` stability map, or a sweep of any one or two configuration keys: resumable, parallel, sharded |
 //! | [`io`] | NPY, checkpoints, pictures, VTK |
 //! | [`error`] | the crate's [`Error`] and its checks |
 //!

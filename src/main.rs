@@ -20,6 +20,11 @@ enum Command {
     /// Time a rigid-tissue run from given NPY fields and write the final fields.
     Rigid(cli::rigid::Args),
     /// Quasi-static deformation of the tissue for one potential map.
+    ///
+    /// `v` is restricted to the mechanics grid by the same full weighting as in `run`
+    /// (not sampled at the nodes), `gamma = law(v)` with the configuration's
+    /// `[activation]` law and `--beta`, and the `[material]` and `[mechanics]` of the
+    /// configuration.
     Mech(cli::mech::Args),
     /// Correlation analysis and classification of a stack of potential maps (NPY).
     Analyze(cli::analyze::Args),
