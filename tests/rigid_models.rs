@@ -89,6 +89,8 @@ fn a_fenton_karma_run_equals_the_library_stepper_from_the_same_state() {
     let line = String::from_utf8(out.stdout).unwrap();
     assert!(line.contains("\"model\": \"fenton-karma\""), "{line}");
     assert!(line.contains("\"checksum_sum_w_gate\""), "{line}");
+    // the Aliev–Panfilov kernel variant is not reported for another model
+    assert!(!line.contains("\"kernel\""), "{line}");
 
     let model = FentonKarma::MODIFIED_BEELER_REUTER;
     let grid = Grid::try_new(NX, NY, h, [0.0, 0.0]).unwrap();

@@ -11,7 +11,7 @@ use cardiomech::host::{self, Cpu};
 use cardiomech::io::npy;
 use cardiomech::ionic::{IonicModel, Kernel};
 use cardiomech::real::Precision;
-use cardiomech::study::{with_ionic_model, Config, IonicVisitor};
+use cardiomech::study::{with_ionic_model, Config, IonicChoice, IonicVisitor};
 use cardiomech::{Error, Grid, Real, Result};
 
 use super::cell::{ionic_choice, ModelArg, SchemeArg};
@@ -298,15 +298,19 @@ pub fn run(args: Args) -> Result<()> {
         .iter()
         .map(|(name, field)| format!(", \"checksum_sum_{name}\": {:e}", field.iter().sum::<f64>()))
         .collect();
+    // the Aliev–Panfilov kernel variant, for that model only (as in `summary.json`)
+    let kernel = match config.ionic {
+        IonicChoice::AlievPanfilov(_) => format!(", \"kernel\": \"{}\"", args.kernel.resolve()),
+        _ => String::new(),
+    };
     say!(
-        "{{\"impl\": \"cardiomech\", \"model\": \"{}\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\", \"kernel\": \"{}\", \"cpu\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}{sums}}}",
+        "{{\"impl\": \"cardiomech\", \"model\": \"{}\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\"{kernel}, \"cpu\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}{sums}}}",
         config.ionic.name(),
         grid.nx(),
         grid.ny(),
         args.steps,
         cardiomech::ionic::Scheme::from(args.scheme),
         args.precision,
-        args.kernel.resolve(),
         Cpu::host().model_name,
         run.threads,
         run.seconds,
