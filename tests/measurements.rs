@@ -284,3 +284,17 @@ fn a_run_records_the_deformed_conduction_velocity() {
         "the contracted tissue conducts at another speed in space"
     );
 }
+
+/// `init`'s tips are the singularities about `[output] tip_reference` (as the run's): a
+/// reference outside every action potential's loop has none, the default the pair's two.
+#[test]
+fn init_finds_its_tips_about_the_configured_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = common::small_config();
+    config.prerun.t_end = 400.0;
+    let (_, summary) = study::run_init(&config, &dir.path().join("default")).unwrap();
+    assert_eq!(summary.tips.len(), 2, "{:?}", summary.tips);
+    config.output.tip_reference = [5.0, 5.0];
+    let (_, outside) = study::run_init(&config, &dir.path().join("outside")).unwrap();
+    assert!(outside.tips.is_empty(), "{:?}", outside.tips);
+}

@@ -44,7 +44,8 @@ pub struct InitSummary {
     /// The same along Y.
     #[serde(default)]
     pub wavelength_y_mean: Option<f64>,
-    /// Phase singularities `[X, Y]` of the `(v, w)` map.
+    /// Phase singularities `[X, Y]` of the `(v, w)` map, `w` the model's recovery
+    /// state, about `[output] tip_reference`.
     pub tips: Vec<[f64; 2]>,
     /// Their topological charges.
     pub tip_charges: Vec<i32>,
@@ -220,8 +221,7 @@ fn measure_spiral(config: &Config, state: &TissueState, seconds: f64) -> Result<
         },
     )?;
     let lambda = wavelengths(&grid, state.v(), 0.5)?;
-    let mut singularities =
-        PhaseSingularities::try_new(grid, PhaseSingularities::DEFAULT_REFERENCE)?;
+    let mut singularities = PhaseSingularities::try_new(grid, config.output.tip_reference)?;
     let tips = singularities
         .detect(state.v(), &state.state_field(0))?
         .to_vec();
