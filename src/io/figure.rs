@@ -189,6 +189,56 @@ pub(crate) fn vertical_label(area: &Area, label: &str, (x, y): (i32, i32)) -> Dr
     area.draw_text(label, &style, (x, y))
 }
 
+/// How [`axes`] draws a chart's frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct AxesStyle {
+    /// Light grid lines behind the data (line plots), or ticks only (maps, the deformed
+    /// grid).
+    pub grid_lines: bool,
+    /// About how many tick labels along X and along Y.
+    pub labels: (usize, usize),
+    /// Margin right of the plotting area (pixels).
+    pub margin_right: u32,
+}
+
+/// The chart of `body` over `[x0, x1] x [y0, y1]` with its axes drawn in `style`: ticks,
+/// tick labels, the axis descriptions of `labels` (the Y one on `root`, rotated).
+pub(crate) fn axes<'a, 'b>(
+    root: &Area<'b>,
+    body: &'a Area<'b>,
+    labels: &Labels,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    style: AxesStyle,
+) -> Drawn<Chart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(body)
+        .margin_top(MARGIN)
+        .margin_right(style.margin_right)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let fx = |v: &f64| tick_label(*v, x1 - x0);
+    let fy = |v: &f64| tick_label(*v, y1 - y0);
+    let mut mesh = chart.configure_mesh();
+    if style.grid_lines {
+        mesh.light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(215, 215, 215));
+    } else {
+        mesh.disable_mesh();
+    }
+    mesh.x_labels(style.labels.0)
+        .y_labels(style.labels.1)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .label_style(text(TICK_FONT))
+        .axis_desc_style(text(LABEL_FONT))
+        .x_desc(labels.x.as_str())
+        .y_label_offset(TEXT_DROP)
+        .draw()?;
+    y_axis_label(root, &chart, &labels.y)?;
+    Ok(chart)
+}
+
 /// Draws the y-axis label of `chart` in the band left of its plotting area (`root` is
 /// the whole canvas).
 pub(crate) fn y_axis_label(root: &Area, chart: &Chart, label: &str) -> Drawn {

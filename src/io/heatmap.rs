@@ -16,9 +16,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::colormap::{ColorRange, Colormap, Rgb, NO_DATA, PALETTE};
 use super::contour::{contour_segments, Segment};
 use super::figure::{
-    below_title, color, colorbar, nice_levels, render, text, tick_label, y_axis_label, Area, Chart,
-    Drawn, Labels, COLORBAR_WIDTH, LABEL_FONT, MARGIN, TEXT_DROP, TICK_FONT, X_LABEL_AREA,
-    Y_LABEL_AREA,
+    axes, below_title, color, colorbar, nice_levels, render, text, tick_label, Area, AxesStyle,
+    Chart, Drawn, Labels, COLORBAR_WIDTH, MARGIN, TICK_FONT, X_LABEL_AREA, Y_LABEL_AREA,
 };
 use super::lattice::Lattice;
 use crate::error::{Error, Result};
@@ -345,30 +344,19 @@ fn map_chart<'a, 'b>(
     lattice: &Lattice,
     labels: &Labels,
 ) -> Drawn<Chart<'a, 'b>> {
-    let (x0, x1) = lattice.x.cell_span();
-    let (y0, y1) = lattice.y.cell_span();
-    let mut chart = ChartBuilder::on(panel)
-        .margin_top(MARGIN)
-        .margin_right(MARGIN)
-        .x_label_area_size(X_LABEL_AREA)
-        .y_label_area_size(Y_LABEL_AREA)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    let fx = |v: &f64| tick_label(*v, x1 - x0);
-    let fy = |v: &f64| tick_label(*v, y1 - y0);
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .label_style(text(TICK_FONT))
-        .axis_desc_style(text(LABEL_FONT))
-        .x_desc(labels.x.as_str())
-        .y_label_offset(TEXT_DROP)
-        .draw()?;
-    y_axis_label(root, &chart, &labels.y)?;
-    Ok(chart)
+    let style = AxesStyle {
+        grid_lines: false,
+        labels: (8, 8),
+        margin_right: MARGIN,
+    };
+    axes(
+        root,
+        panel,
+        labels,
+        lattice.x.cell_span(),
+        lattice.y.cell_span(),
+        style,
+    )
 }
 
 /// Fills the cell of every sample `k` with `fill(k)`.

@@ -6,8 +6,8 @@ use plotters::prelude::*;
 
 use super::colormap::PALETTE;
 use super::figure::{
-    below_title, color, render, text, tick_label, y_axis_label, Area, Chart, Drawn, Labels,
-    LABEL_FONT, MARGIN, TEXT_DROP, TICK_FONT, X_LABEL_AREA, Y_LABEL_AREA,
+    axes, below_title, color, render, text, AxesStyle, Chart, Drawn, Labels, MARGIN, TICK_FONT,
+    X_LABEL_AREA, Y_LABEL_AREA,
 };
 use crate::error::{ensure_finite, ensure_non_negative, Error, Result};
 use crate::grid::{check_finite, Grid};
@@ -134,7 +134,14 @@ pub fn line_plot(path: impl AsRef<Path>, series: &[Series], style: &LinePlotStyl
     let legend = series.iter().any(|s| !s.label.is_empty());
     render(path.as_ref(), style.size, |root| {
         let body = below_title(root, &style.labels)?;
-        let mut chart = axes(root, &body, &style.labels, (x0, x1), (y0, y1), Mesh::Grid)?;
+        let mut chart = axes(
+            root,
+            &body,
+            &style.labels,
+            (x0, x1),
+            (y0, y1),
+            LINE_PLOT_AXES,
+        )?;
         for (k, s) in series.iter().enumerate() {
             draw_series(&mut chart, s, color(PALETTE[k % PALETTE.len()]))?;
         }
@@ -145,53 +152,19 @@ pub fn line_plot(path: impl AsRef<Path>, series: &[Series], style: &LinePlotStyl
     })
 }
 
-/// Whether a chart's axes have grid lines.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Mesh {
-    /// Light grid lines at about 10 x 8 ticks (the line plots).
-    Grid,
-    /// Ticks only (the deformed grid, which is itself a mesh).
-    None,
-}
+/// The axes of a line plot: light grid lines, about 10 x 8 ticks.
+const LINE_PLOT_AXES: AxesStyle = AxesStyle {
+    grid_lines: true,
+    labels: (10, 8),
+    margin_right: MARGIN + 6,
+};
 
-/// The chart of `body` over `[x0, x1] x [y0, y1]` with its axes drawn: ticks, tick
-/// labels, the axis descriptions of `labels` (the Y one on `root`, rotated).
-fn axes<'a, 'b>(
-    root: &Area<'b>,
-    body: &'a Area<'b>,
-    labels: &Labels,
-    (x0, x1): (f64, f64),
-    (y0, y1): (f64, f64),
-    mesh: Mesh,
-) -> Drawn<Chart<'a, 'b>> {
-    let mut chart = ChartBuilder::on(body)
-        .margin_top(MARGIN)
-        .margin_right(MARGIN + 6)
-        .x_label_area_size(X_LABEL_AREA)
-        .y_label_area_size(Y_LABEL_AREA)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    let fx = |v: &f64| tick_label(*v, x1 - x0);
-    let fy = |v: &f64| tick_label(*v, y1 - y0);
-    let mut style = chart.configure_mesh();
-    match mesh {
-        Mesh::Grid => style
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .x_labels(10)
-            .y_labels(8),
-        Mesh::None => style.disable_mesh(),
-    };
-    style
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .label_style(text(TICK_FONT))
-        .axis_desc_style(text(LABEL_FONT))
-        .x_desc(labels.x.as_str())
-        .y_label_offset(TEXT_DROP)
-        .draw()?;
-    y_axis_label(root, &chart, &labels.y)?;
-    Ok(chart)
-}
+/// The axes of the deformed grid, which is itself a mesh: ticks only.
+const GRID_AXES: AxesStyle = AxesStyle {
+    grid_lines: false,
+    labels: (11, 11),
+    margin_right: MARGIN + 6,
+};
 
 /// `(lo, hi)` padded by `pad` of its span on each side; a point gets `±max(|lo|, 1)/2`.
 fn widen(lo: f64, hi: f64, pad: f64) -> (f64, f64) {
@@ -302,7 +275,7 @@ pub fn deformed_grid(
     );
     render(path.as_ref(), canvas, |root| {
         let body = below_title(root, &style.labels)?;
-        let mut chart = axes(root, &body, &style.labels, frame.x, frame.y, Mesh::None)?;
+        let mut chart = axes(root, &body, &style.labels, frame.x, frame.y, GRID_AXES)?;
         for (amp, rgb, width, label) in [
             (0.0, RGBColor(190, 190, 190), 1, "relaxed".to_owned()),
             (a, RGBColor(20, 45, 110), 1, format!("deformed (u x {a})")),
