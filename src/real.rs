@@ -69,14 +69,14 @@ pub trait Real:
     /// through the wrapping subtraction).
     fn recip_seed(self) -> Self;
 
+    /// The unsigned integer of the type's width ([`Real::abs_bits`]).
+    type Bits: Copy + Ord + Default + Send + Sync + std::fmt::Debug;
+
     /// The bits of `|x|` as an unsigned integer: for every non-NaN `x` they order as
     /// `|x|` does, and a NaN's are above those of infinity, so `|x| <= b` is
     /// `abs_bits(x) <= abs_bits(b)` for every `x` and finite `b` (a comparison that
     /// reduces with an integer `max`, NaN included).
     fn abs_bits(self) -> Self::Bits;
-
-    /// The unsigned integer of the type's width ([`Real::abs_bits`]).
-    type Bits: Copy + Ord + Default + Send + Sync + std::fmt::Debug;
 }
 
 impl Real for f64 {

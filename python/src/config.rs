@@ -226,33 +226,27 @@ fn with_value(
             "{key} is a table: set it to a dict, or set its keys"
         )));
     }
+    // a key of the older `electrics` table is set where it is now
+    let dotted: Vec<&str> = path.iter().map(String::as_str).chain([name]).collect();
+    let parts: Vec<String> = current_path(&dotted.join("."))
+        .split('.')
+        .map(String::from)
+        .collect();
     let mut table = complete(config);
-    if path.is_empty() && name == "electrics" {
-        // the older layout's table replaces the two it holds
-        table.remove("tissue");
-        table.remove("prerun");
-    }
-    let current;
-    let (path, name) = match path.split_first() {
-        Some((first, rest)) if first == "electrics" => {
-            let dotted = format!(
-                "electrics.{}",
-                [rest, &[name.to_string()]].concat().join(".")
-            );
-            current = current_path(&dotted)
-                .split('.')
-                .map(String::from)
-                .collect::<Vec<_>>();
-            if current[0] == "electrics" {
-                return Err(ConfigError::new_err(format!(
-                    "the configuration has no {key} ([electrics] holds the keys of [tissue] and [prerun])"
-                )));
-            }
-            let (name, path) = current.split_last().expect("a dotted path has a last key");
-            (path, name.as_str())
+    match parts.as_slice() {
+        // the older layout's whole table replaces the two it holds
+        [only] if only == "electrics" => {
+            table.remove("tissue");
+            table.remove("prerun");
         }
-        _ => (path, name),
-    };
+        [first, ..] if first == "electrics" => {
+            return Err(ConfigError::new_err(format!(
+                "the configuration has no {key} ([electrics] holds the keys of [tissue] and [prerun])"
+            )));
+        }
+        _ => {}
+    }
+    let (name, path) = parts.split_last().expect("a key path is not empty");
     let mut parent = &mut table;
     for part in path {
         parent = match parent.get_mut(part) {

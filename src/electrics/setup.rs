@@ -122,15 +122,13 @@ impl Prerun {
             .run(&mut tissue.stepper_with(model)?, self.t_end)
     }
 
-    /// The paper's pre-run in precision `T`: [`Prerun::run_with`] the model of
+    /// The paper's pre-run in precision `T`, on the stepper of
     /// [`Tissue::paper_stepper_in`].
     ///
     /// # Errors
-    /// As [`Prerun::run_with`].
+    /// Those of [`Tissue::paper_stepper_in`] and [`Protocol::run`].
     pub fn run_paper_in<T: Real>(&self, tissue: &Tissue) -> Result<TissueState<T>> {
-        self.run_with(
-            tissue,
-            AlievPanfilov::default().configured_in::<T>(tissue.kernel),
-        )
+        self.protocol
+            .run(&mut tissue.paper_stepper_in()?, self.t_end)
     }
 }

@@ -59,10 +59,17 @@ pub use presets::Presets;
 pub const BLOW_UP_BOUND: f64 = 1e3;
 
 /// Whether `|x| <= BLOW_UP_BOUND` (false for NaN): the one definition of the blow-up
-/// bound, branch-free so that it vectorises inside the kernels.
+/// bound, as a comparison of [`Real::abs_bits`] (branch-free; [`BoundCheck`] reduces it
+/// over many values with an integer max).
 #[inline(always)]
 pub fn is_bounded<T: Real>(x: T) -> bool {
-    x.abs() <= T::narrow(BLOW_UP_BOUND)
+    x.abs_bits() <= bound_bits::<T>()
+}
+
+/// [`Real::abs_bits`] of [`BLOW_UP_BOUND`] in `T`.
+#[inline(always)]
+fn bound_bits<T: Real>() -> T::Bits {
+    T::narrow(BLOW_UP_BOUND).abs_bits()
 }
 
 /// Whether `x` is NaN or beyond [`BLOW_UP_BOUND`] in magnitude (not [`is_bounded`]).
@@ -276,8 +283,8 @@ pub fn all_bounded<T: Real>(values: &[T]) -> bool {
 }
 
 /// [`is_bounded`] of many values, for the kernels' loops: the largest
-/// [`Real::abs_bits`] seen, compared with the bound's once at the end (the same answer
-/// as `is_bounded` of each value, NaN included, at two integer operations per value).
+/// [`Real::abs_bits`] seen, compared with the bound's once at the end (two integer
+/// operations per value).
 #[derive(Clone, Copy, Debug)]
 pub struct BoundCheck<T: Real> {
     worst: T::Bits,
@@ -301,7 +308,7 @@ impl<T: Real> BoundCheck<T> {
     /// Whether every value seen [`is_bounded`].
     #[inline(always)]
     pub fn all_bounded(&self) -> bool {
-        self.worst <= T::narrow(BLOW_UP_BOUND).abs_bits()
+        self.worst <= bound_bits::<T>()
     }
 }
 
@@ -396,11 +403,11 @@ pub fn rush_larsen_step<T: Real, M: IonicModel<T> + ?Sized>(
     let (mut rates, mut gate_scratch, mut decay_scratch) = (
         Scratch::<T, STACK_STATES>::new(T::zero()),
         Scratch::<(T, T), STACK_STATES>::new((T::zero(), T::one())),
-        Scratch::<Decay<T>, STACK_STATES>::new(Decay::new(dt)),
+        Scratch::<Decay<T>, STACK_STATES>::new(Decay::unset()),
     );
     let ds = rates.slice(ns, T::zero());
     let inf_tau = gate_scratch.slice(gates.len(), (T::zero(), T::one()));
-    let decays = decay_scratch.slice(gates.len(), Decay::new(dt));
+    let decays = decay_scratch.slice(gates.len(), Decay::unset());
     for (c, ((&vc, &src), vn)) in v.iter().zip(source).zip(v_new.iter_mut()).enumerate() {
         let s = &mut states[c * ns..(c + 1) * ns];
         let fv = model.rates(vc, s, ds);
@@ -430,12 +437,12 @@ struct Decay<T> {
 }
 
 impl<T: Real> Decay<T> {
-    /// Remembers `tau = 1`.
-    fn new(dt: T) -> Self {
-        let tau = T::one();
+    /// Remembers nothing: its `tau` is NaN, unequal to every `tau` asked, so the first
+    /// [`Decay::at`] computes the exponential.
+    fn unset() -> Self {
         Self {
-            tau,
-            factor: (-dt / tau).exp(),
+            tau: T::nan(),
+            factor: T::nan(),
         }
     }
 
@@ -456,10 +463,16 @@ impl<T: Real> Decay<T> {
 mod tests {
     use super::*;
 
-    /// `BoundCheck` of a set of values is `is_bounded` of each, at the bound, just
-    /// beyond it, at the special values and over a sweep of magnitudes and signs.
+    /// `is_bounded` and `BoundCheck` of a set of values are `|x| <= BLOW_UP_BOUND` of
+    /// each, in floating point (false for NaN), at the bound, just beyond it, at the
+    /// special values and over a sweep of magnitudes and signs.
     fn check_agrees<T: Real>(up: impl Fn(T) -> T, down: impl Fn(T) -> T) {
         let b = T::narrow(BLOW_UP_BOUND);
+        let is_bounded = |x: T| {
+            let bounded = x.abs() <= b;
+            assert_eq!(super::is_bounded(x), bounded, "{x:?}");
+            bounded
+        };
         let mut values = vec![
             T::zero(),
             -T::zero(),
