@@ -450,10 +450,23 @@ impl<T: Real> Coefficients<T> {
     /// The divide kernel's (29)–(30): two divides and one root (see the module docs).
     #[inline(always)]
     fn semi_implicit_divide(&self, v: T, w: T, source: T) -> (T, T) {
+        self.divide_recovery(self.divide_potential(v, w, source), w)
+    }
+
+    /// The divide kernel's (29), `v' = N / Q`, not flushed.
+    #[inline(always)]
+    fn divide_potential(&self, v: T, w: T, source: T) -> T {
         let one = T::one();
         let num = self.dt.mul_add((-v).mul_add(w, source), v);
         let den = (self.dt_k * (v - self.a1)).mul_add(v - one, one);
-        let v_new = num / den;
+        num / den
+    }
+
+    /// The divide kernel's (30) from `v'` of [`Self::divide_potential`] and the old `w`:
+    /// `(flush(v'), flush(w'))`.
+    #[inline(always)]
+    fn divide_recovery(&self, v_new: T, w: T) -> (T, T) {
+        let one = T::one();
         let c = self.k * v_new * (v_new - self.one_plus_a2);
         let p = self.mu2 + v_new;
         let qb = self.one_plus_dt_eps.mul_add(p, self.dt_mu1 * c);
@@ -496,6 +509,31 @@ fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
     let mut check = BoundCheck::new();
     for (((vn, wc), &vc), &s) in v_new.iter_mut().zip(w.iter_mut()).zip(v).zip(source) {
         (*vn, *wc) = cell(vc, *wc, s);
+        check.add(*vn);
+        check.add(*wc);
+    }
+    check.all_bounded()
+}
+
+/// [`batch`] of a cell update split in two: `first` writes an intermediate per cell into
+/// `v_new` over the whole batch, then `second` turns it and the old state into the new
+/// pair. Each pass's chain of dependent operations is shorter than the whole update's,
+/// so the out-of-order window holds more cells of it at once.
+#[cardiomech_simd::dispatch]
+fn batch_two_pass<T: Real, A: Fn(T, T, T) -> T, B: Fn(T, T) -> (T, T)>(
+    first: A,
+    second: B,
+    v: &[T],
+    source: &[T],
+    w: &mut [T],
+    v_new: &mut [T],
+) -> bool {
+    for (((vn, &wc), &vc), &s) in v_new.iter_mut().zip(w.iter()).zip(v).zip(source) {
+        *vn = first(vc, wc, s);
+    }
+    let mut check = BoundCheck::new();
+    for (vn, wc) in v_new.iter_mut().zip(w.iter_mut()) {
+        (*vn, *wc) = second(*vn, *wc);
         check.add(*vn);
         check.add(*wc);
     }
@@ -573,9 +611,14 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
         let divide = |x: T| T::one() / x;
         let (v, s, w, out) = (v, source, states, v_new);
         match (scheme, self.kernel) {
-            (Scheme::SemiImplicit, Kernel::Divide) => {
-                batch(|v, w, s| c.semi_implicit_divide(v, w, s), v, s, w, out)
-            }
+            (Scheme::SemiImplicit, Kernel::Divide) => batch_two_pass(
+                |v, w, s| c.divide_potential(v, w, s),
+                |v_new, w| c.divide_recovery(v_new, w),
+                v,
+                s,
+                w,
+                out,
+            ),
             (Scheme::SemiImplicit, _) => batch(|v, w, s| c.semi_implicit(v, w, s), v, s, w, out),
             // Rush–Larsen is refused by `supports`/`check_step`; without gates it would
             // be forward Euler, which is what a caller breaking the contract gets
