@@ -8,4 +8,4 @@ pub mod setup;
 pub mod tissue;
 
 pub use setup::{Prerun, Tissue};
-pub use tissue::{NoSource, Source, TissueState, TissueStepper};
+pub use tissue::{NoSource, NodeTrace, Source, TissueState, TissueStepper};

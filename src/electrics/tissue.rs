@@ -42,7 +42,9 @@
 //! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
 use super::bands::{BandRows, BandStep, Offender, Outcome, Region, RegionBuffers, ROWS_PER_BAND};
-use crate::error::{ensure_counts, Error, Result};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{ensure_counts, ensure_finite, ensure_positive, Error, Result};
 use crate::fd::DiffusionOperator;
 use crate::grid::Grid;
 use crate::ionic::{is_blow_up, IonicModel, Scheme};
@@ -73,6 +75,83 @@ pub struct NoSource;
 impl<T: Real> Source<T> for NoSource {
     #[inline]
     fn add_row(&self, _t: f64, _j: usize, _v_row: &[T], _out: &mut [T]) {}
+}
+
+/// A [`Source`] that adds `inner`'s terms and records the potential of one node at the
+/// start of every step of a run: the trace of a probe through
+/// [`TissueStepper::run`]'s parallel region, without a region per step. Step `k` of a
+/// run from `t0` reads the potential after `k` steps, so the samples are the node's
+/// potential after `0, 1, ..., steps - 1` steps (the last step's result is in the
+/// state). Each sample is written once, by whichever thread computes the node's row,
+/// so the trace is independent of the thread count.
+#[derive(Debug)]
+pub struct NodeTrace<'a, S: ?Sized = NoSource> {
+    inner: &'a S,
+    row: usize,
+    col: usize,
+    t0: f64,
+    dt: f64,
+    /// `f64` bits of the samples, NaN for steps not run.
+    samples: Vec<AtomicU64>,
+}
+
+impl<'a, S: ?Sized> NodeTrace<'a, S> {
+    /// The trace of `node` (flat index) over `steps` steps of length `dt` of a run
+    /// starting at time `t0` (the state's time), with the terms of `inner`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `node` is not a node of `grid`, `dt` not positive
+    /// or `t0` not finite.
+    pub fn new(
+        grid: &Grid,
+        node: usize,
+        t0: f64,
+        dt: f64,
+        steps: usize,
+        inner: &'a S,
+    ) -> Result<Self> {
+        if node >= grid.len() {
+            return Err(Error::InvalidParameter {
+                name: "node",
+                value: node as f64,
+                reason: "not a node of the grid",
+            });
+        }
+        ensure_positive("dt", dt)?;
+        ensure_finite("t0", t0)?;
+        let (col, row) = grid.ij(node);
+        Ok(Self {
+            inner,
+            row,
+            col,
+            t0,
+            dt,
+            samples: (0..steps)
+                .map(|_| AtomicU64::new(f64::NAN.to_bits()))
+                .collect(),
+        })
+    }
+
+    /// The samples in step order (NaN for the steps not run).
+    pub fn samples(&self) -> impl Iterator<Item = f64> + '_ {
+        self.samples
+            .iter()
+            .map(|s| f64::from_bits(s.load(Ordering::Relaxed)))
+    }
+}
+
+impl<T: Real, S: Source<T> + ?Sized> Source<T> for NodeTrace<'_, S> {
+    fn add_row(&self, t: f64, j: usize, v_row: &[T], out: &mut [T]) {
+        if j == self.row {
+            let k = ((t - self.t0) / self.dt).round();
+            if k >= 0.0 {
+                if let Some(slot) = self.samples.get(k as usize) {
+                    slot.store(v_row[self.col].widen().to_bits(), Ordering::Relaxed);
+                }
+            }
+        }
+        self.inner.add_row(t, j, v_row, out);
+    }
 }
 
 /// The electrical state of a tissue: time, potential, and the ionic model's other state
@@ -584,6 +663,46 @@ mod tests {
         assert!(s.v().iter().all(|&x| (x - v).abs() < 1e-12));
         assert!(s.states().iter().all(|&x| (x - w).abs() < 1e-12));
         assert!((s.t() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_node_trace_is_the_node_stepped_one_step_at_a_time_on_any_thread_count() {
+        let grid = Grid::try_new(64, 192, 1.0, [0.0; 2]).unwrap();
+        let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+        let m = AlievPanfilov::default();
+        let mut st = TissueStepper::try_new(m, d, Scheme::SemiImplicit, 0.02).unwrap();
+        // an excited corner, so that the traced nodes change at every step
+        let v = (0..grid.len())
+            .map(|c| if c % 64 < 8 && c / 64 < 8 { 1.0 } else { 0.0 })
+            .collect();
+        let start = TissueState::from_fields(&grid, &m, 3.0, v, vec![0.0; grid.len()]).unwrap();
+        let steps = 40;
+        // a node in the first band, one on the last row (a band's edge)
+        for node in [9 * 64 + 9, grid.len() - 5] {
+            let mut single = start.clone();
+            let mut expected = Vec::new();
+            for _ in 0..steps {
+                expected.push(single.v()[node]);
+                st.step(&mut single).unwrap();
+            }
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut traced = start.clone();
+                let trace =
+                    NodeTrace::new(&grid, node, traced.t(), 0.02, steps, &NoSource).unwrap();
+                pool.install(|| st.run(&mut traced, steps, &trace)).unwrap();
+                assert_eq!(trace.samples().collect::<Vec<_>>(), expected);
+                assert_eq!(traced.v(), single.v());
+            }
+        }
+        // a trace longer than the run keeps NaN for the steps not run
+        let trace = NodeTrace::new(&grid, 0, 3.0, 0.02, 3, &NoSource).unwrap();
+        st.run(&mut start.clone(), 2, &trace).unwrap();
+        assert!(trace.samples().nth(2).unwrap().is_nan());
+        assert!(NodeTrace::new(&grid, grid.len(), 3.0, 0.02, 3, &NoSource).is_err());
     }
 
     #[test]

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::coupled::state_arrays;
 use crate::electrics::observables::{wavelengths, PhaseSingularities, UpstrokeDetector};
-use crate::electrics::tissue::TissueState;
+use crate::electrics::tissue::{NoSource, NodeTrace, TissueState};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::host::{self, Cpu};
@@ -310,14 +310,25 @@ impl IonicVisitor for PeriodAt<'_> {
         let mut stepper = self.config.tissue.stepper_with(model)?;
         let mut window: TissueState<T> = self.state.to_precision()?;
         let mut upstrokes = UpstrokeDetector::try_new(0.5)?;
-        upstrokes.push(window.t(), window.v()[self.node].widen())?;
-        let steps = (PERIOD_WINDOW / stepper.dt()).round() as usize;
-        let every = (1.0 / stepper.dt()).round().max(1.0) as usize;
+        // the probe's times as one step at a time gave them, a running sum
+        let (mut t, dt) = (window.t(), stepper.dt());
+        upstrokes.push(t, window.v()[self.node].widen())?;
+        let steps = (PERIOD_WINDOW / dt).round() as usize;
+        let every = (1.0 / dt).round().max(1.0) as usize;
         let (mut along_x, mut along_y) = (Vec::new(), Vec::new());
-        for step in 1..=steps {
-            stepper.step(&mut window)?;
-            upstrokes.push(window.t(), window.v()[self.node].widen())?;
-            if step % every == 0 {
+        let mut done = 0;
+        while done < steps {
+            // one parallel region per wavelength sample, the probe traced inside it
+            let n = every.min(steps - done);
+            let trace = NodeTrace::new(&grid, self.node, window.t(), dt, n, &NoSource)?;
+            stepper.run(&mut window, n, &trace)?;
+            let after_last = window.v()[self.node].widen();
+            for v in trace.samples().skip(1).chain([after_last]) {
+                t += dt;
+                upstrokes.push(t, v)?;
+            }
+            done += n;
+            if done % every == 0 {
                 let v: Vec<f64> = window.v().iter().map(|x| x.widen()).collect();
                 let lambda = wavelengths(&grid, &v, 0.5)?;
                 along_x.push(lambda.x);
