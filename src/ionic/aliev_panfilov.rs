@@ -53,8 +53,14 @@
 //!
 //! Two divides and one root, a third of the multiplies of the division-free form and a
 //! shorter chain from the inputs to the root. The roots are again those of (30); the
-//! results differ from the division-free kernel's in the last bits. Forward Euler takes
-//! its reciprocal with a divide. Which kernel runs is [`AlievPanfilov::kernel`], by
+//! results differ from the division-free kernel's in the last bits. The batch runs in
+//! two passes over the row, `v'` for every cell and then the recovery from it: the
+//! same operations as one pass (the same bits), but each pass's chain of dependent
+//! operations (a divide; a root and a divide) is half as long, so the out-of-order
+//! window holds twice as many cells of it (1.1–1.35x the one-pass row on AMD Zen 5,
+//! `docs/electrics.md` §10; a third pass, splitting the root from the last divide, and
+//! a division-free reciprocal for the last divide were both slower there). Forward
+//! Euler takes its reciprocal with a divide. Which kernel runs is [`AlievPanfilov::kernel`], by
 //! default the host CPU's ([`Kernel::Auto`], table in [`crate::ionic::kernel`]).
 //!
 //! # Outside the nominal range
