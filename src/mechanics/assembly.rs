@@ -411,3 +411,44 @@ fn sum_per_node(node_sources: &[[usize; 4]], blocks: &[DofLanes], out: &mut [f64
             pair.copy_from_slice(&sum);
         });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::kernels::{block_products_narrow, block_products_wide};
+    use super::*;
+    use crate::constitutive::PaperMaterial;
+    use crate::fibres::FibreField;
+    use crate::mechanics::synthetic::spiral_potential;
+    use crate::mechanics::MechanicsProblem;
+    use crate::Grid;
+
+    /// The matrix-free product's AVX-512 and AVX2 versions (the per-CPU choice of
+    /// `kernels::block_products`) give the same bits, on a lattice whose last block is
+    /// padded.
+    #[test]
+    fn both_widths_of_the_tangent_product_give_the_same_bits() {
+        let g = Grid::try_new(11, 9, 1.0, [0.0; 2]).unwrap();
+        let gamma: Vec<f64> = spiral_potential(&g, 80.0, 0.3)
+            .iter()
+            .map(|v| -0.2 * v)
+            .collect();
+        let mut problem =
+            MechanicsProblem::try_new(g, PaperMaterial::paper(), FibreField::paper()).unwrap();
+        problem.set_activation(&gamma).unwrap();
+        let n = 2 * g.len();
+        let u: Vec<f64> = (0..n).map(|k| 0.3 * ((k as f64) * 0.7).sin()).collect();
+        let x: Vec<f64> = (0..n).map(|k| ((k as f64) * 1.3).cos()).collect();
+        let mut asm = Assembler::try_new(problem.lattice()).unwrap();
+        asm.assemble_linearisation(&problem, &u).unwrap();
+        let (nodes, tangents) = (&asm.geometry.block_nodes, &asm.tangents);
+        let mut wide = asm.products.clone();
+        let mut narrow = asm.products.clone();
+        block_products_wide(&x, nodes, tangents, &asm.geometry, &mut wide);
+        block_products_narrow(&x, nodes, tangents, &asm.geometry, &mut narrow);
+        let bits = |p: &[DofLanes]| -> Vec<u64> {
+            p.iter().flatten().flatten().map(|v| v.to_bits()).collect()
+        };
+        assert!(bits(&wide).iter().any(|&b| b != 0));
+        assert_eq!(bits(&wide), bits(&narrow));
+    }
+}

@@ -4,6 +4,7 @@
 
 use crate::constitutive::batch::{determinant, lanes, Lanes};
 use crate::constitutive::{StrainEnergy, LANES};
+use crate::host::{Cpu, Vendor};
 
 use super::element::{
     gather, store_upper_triangle, symmetric_product, DofLanes, PointSums, Q1Square, SymmetricLanes,
@@ -170,10 +171,63 @@ pub(super) fn add_body_force<E: StrainEnergy>(
     }
 }
 
-/// [`block_product`] over a chunk of blocks. Compiled for AVX-512, AVX2 and NEON with
-/// runtime dispatch (no fused multiply–adds, so every version gives the same bits).
-#[cardiomech_simd::dispatch(avx2)]
+/// [`block_product`] over a chunk of blocks, in the SIMD width that is faster on the
+/// host CPU ([`wide_products`]); every width gives the same bits (no fused
+/// multiply–adds, the same lane-wise operations).
 pub(super) fn block_products(
+    x: &[f64],
+    nodes: &[[Lanes<usize>; 4]],
+    tangents: &[BlockTangents],
+    geometry: &Geometry,
+    out: &mut [DofLanes],
+) {
+    if wide_products(Cpu::host()) {
+        block_products_wide(x, nodes, tangents, geometry, out);
+    } else {
+        block_products_narrow(x, nodes, tangents, geometry, out);
+    }
+}
+
+/// Whether the matrix-free product runs its AVX-512 version (where the CPU has it) or
+/// its AVX2 one, by the CPU's identity:
+///
+/// | CPU | width | why |
+/// |---|---|---|
+/// | AMD family 26 (0x1A), Zen 5 | AVX-512 | measured on EPYC family 26 model 2 (full 512-bit datapaths): `matrix_free_product/50` 10–25 % faster than AVX2 in two sittings of five interleaved rounds; a whole solve within the VM's noise (`docs/mechanics.md`, "SIMD width per CPU") |
+/// | anything else | AVX2 | measured on the project's Intel Xeon: LLVM packs two 4-lane arrays per AVX-512 register with shuffles, slower than the AVX2 code; Zen 4 not measured (it executes 512-bit operations as two 256-bit halves, Agner Fog's tables, so the shuffles would not pay there either) |
+fn wide_products(cpu: &Cpu) -> bool {
+    cpu.vendor == Vendor::Amd && cpu.family == 0x1A
+}
+
+/// [`block_product`] over a chunk of blocks, compiled for AVX-512, AVX2 and NEON with
+/// runtime dispatch.
+#[cardiomech_simd::dispatch(no_fma)]
+pub(super) fn block_products_wide(
+    x: &[f64],
+    nodes: &[[Lanes<usize>; 4]],
+    tangents: &[BlockTangents],
+    geometry: &Geometry,
+    out: &mut [DofLanes],
+) {
+    block_products_loop(x, nodes, tangents, geometry, out);
+}
+
+/// [`block_product`] over a chunk of blocks, compiled for AVX2 and NEON with runtime
+/// dispatch.
+#[cardiomech_simd::dispatch(avx2)]
+pub(super) fn block_products_narrow(
+    x: &[f64],
+    nodes: &[[Lanes<usize>; 4]],
+    tangents: &[BlockTangents],
+    geometry: &Geometry,
+    out: &mut [DofLanes],
+) {
+    block_products_loop(x, nodes, tangents, geometry, out);
+}
+
+/// The loop of [`block_products`], inlined into each compiled version.
+#[inline(always)]
+fn block_products_loop(
     x: &[f64],
     nodes: &[[Lanes<usize>; 4]],
     tangents: &[BlockTangents],
