@@ -99,19 +99,25 @@ fn serial_reference(
 fn any_thread_count_and_band_layout_gives_the_serial_loop_bit_for_bit() {
     // bands of at least MIN_BAND_CELLS = 4096 cells, BANDS_PER_THREAD = 4 per thread:
     // 512 x 64 makes 4 bands of 16 rows on 1 thread and 8 of 8 rows on 2, 3 (uneven
-    // shares) and 4 threads; 64 x 40 is one band, its own neighbour. An odd and an even
-    // number of steps.
-    for (nx, ny) in [(512, 64), (64, 40)] {
+    // shares) and 4 threads; 64 x 40 is one band, its own neighbour; 200 x 120 makes 4
+    // bands of 30 rows on 1 thread and 6 of 21 (the last 15) on 2 to 4. The stepper
+    // calls the kernel on about 800 cells of a band at a time: one row at 512 columns,
+    // 4 rows at 200 (30 = 7 x 4 + 2, 21 = 5 x 4 + 1: short last calls), 12 at 64
+    // (40 = 3 x 12 + 4). An odd and an even number of steps.
+    for (nx, ny) in [(512, 64), (64, 40), (200, 120)] {
         let grid = Grid::try_new(nx, ny, 1.0, [-(nx as f64) / 2.0, -(ny as f64) / 2.0]).unwrap();
         let source = Varying { nx, omega: 0.3 };
         let s0 = start(&grid);
         let layouts: Vec<_> = (1..=4)
             .map(|threads| in_pool(threads, || stepper(grid).band_layout()))
             .collect();
-        if nx == 512 {
-            assert_eq!((layouts[0], layouts[1]), ((16, 4), (8, 8)), "{layouts:?}");
-        } else {
-            assert!(layouts.iter().all(|&l| l == (40, 1)), "{layouts:?}");
+        match nx {
+            512 => assert_eq!((layouts[0], layouts[1]), ((16, 4), (8, 8)), "{layouts:?}"),
+            200 => assert!(
+                layouts[0] == (30, 4) && layouts[1..].iter().all(|&l| l == (21, 6)),
+                "{layouts:?}"
+            ),
+            _ => assert!(layouts.iter().all(|&l| l == (40, 1)), "{layouts:?}"),
         }
         for n in [1, 2, 37] {
             let reference = serial_reference(&grid, &s0, n, &source);

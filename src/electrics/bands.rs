@@ -2,7 +2,8 @@
 //!
 //! The grid is cut into bands of whole rows. Every band owns, for the whole region, its
 //! rows of the two potential buffers (the old `v` it reads and the new `v` it writes,
-//! swapped after each step), its rows of the ionic states and a one-row scratch. The only
+//! swapped after each step), its rows of the ionic states and a scratch of a few rows
+//! ([`scratch_rows`]). The only
 //! data a band needs from another is the row just below its first row and the row just
 //! above its last (the 3-row stencil of [`DiffusionOperator::apply_row`]): after each step
 //! a band publishes its new first and last rows into its two *edge* slots of the step's
@@ -69,7 +70,7 @@ pub(super) struct BandRows<'a, T> {
     pub v_new: &'a mut [T],
     /// The band's rows of the ionic states (updated in place).
     pub states: &'a mut [T],
-    /// One row of scratch.
+    /// [`scratch_rows`] rows of scratch.
     pub scratch: &'a mut [T],
 }
 
@@ -121,18 +122,35 @@ pub(super) enum Outcome {
     BlownUp { step: usize, offender: Offender },
 }
 
-/// Storage a region borrows: the two potential buffers, the states, and per band a
-/// scratch row, two halo rows and four edge rows (first and last row, two parities).
+/// Storage a region borrows: the two potential buffers, the states, and per band
+/// [`scratch_rows`] scratch rows, two halo rows and four edge rows (first and last row,
+/// two parities).
 pub(super) struct RegionBuffers<'a, T> {
     pub v: &'a mut [T],
     pub v_next: &'a mut [T],
     pub states: &'a mut [T],
-    /// At least [`ROWS_PER_BAND`] rows per band.
+    /// At least [`rows_per_band`] rows per band.
     pub rows: &'a mut [T],
 }
 
-/// Rows of scratch storage a region needs per band (scratch, 2 halos, 4 edges).
-pub(super) const ROWS_PER_BAND: usize = 7;
+/// Cells of a band's scratch: the rows whose diffusion terms the stepper writes before
+/// one call of the ionic kernel over all of them. A 200-cell row is short for a kernel
+/// call (its loop set-up, remainder and bound reduction are paid per call); 800 cells
+/// of the four arrays a kernel streams take 25.6 KiB in `f64`, inside a 32 KiB L1.
+/// (On AMD Zen 5, `rigid` 200² on two threads against 800 cells: 200 cells 6–14 % and
+/// 400 cells 2–8 % slower, 1 200–2 400 cells within -5 to +2 %; `docs/electrics.md` §10.)
+const SCRATCH_CELLS: usize = 800;
+
+/// Rows of a band's scratch on a grid of `nx` columns: `SCRATCH_CELLS / nx`, at least 1.
+pub(super) fn scratch_rows(nx: usize) -> usize {
+    (SCRATCH_CELLS / nx).max(1)
+}
+
+/// Rows of storage a region needs per band on a grid of `nx` columns (the scratch, 2
+/// halos, 4 edges).
+pub(super) fn rows_per_band(nx: usize) -> usize {
+    scratch_rows(nx) + 6
+}
 
 /// One band's data, owned by whichever participant claimed its current step.
 struct Band<'a, T> {
@@ -241,23 +259,24 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
         // an internal invariant (the stepper sizes `rows` for its most bands): with fewer
         // scratch rows, the zip below would silently leave bands out
         assert!(
-            buffers.rows.len() >= n_bands * ROWS_PER_BAND * nx,
+            buffers.rows.len() >= n_bands * rows_per_band(nx) * nx,
             "region scratch too small for {n_bands} bands"
         );
         let mut bands = Vec::with_capacity(n_bands);
         let mut edges = Vec::with_capacity(2 * n_bands);
-        let scratch_rows = buffers.rows.chunks_exact_mut(ROWS_PER_BAND * nx);
+        let band_storage = buffers.rows.chunks_exact_mut(rows_per_band(nx) * nx);
         for (b, (((cur, next), states), rows)) in buffers
             .v
             .chunks_mut(band)
             .zip(buffers.v_next.chunks_mut(band))
             .zip(buffers.states.chunks_mut(band * n_states))
-            .zip(scratch_rows)
+            .zip(band_storage)
             .enumerate()
         {
+            let (scratch, rows) = rows.split_at_mut(scratch_rows(nx) * nx);
             let mut rows = rows.chunks_exact_mut(nx);
-            let mut next_row = || rows.next().expect("ROWS_PER_BAND rows per band");
-            let (scratch, below, above) = (next_row(), next_row(), next_row());
+            let mut next_row = || rows.next().expect("rows_per_band rows per band");
+            let (below, above) = (next_row(), next_row());
             for _parity in 0..2 {
                 edges.push(Mutex::new(Edges {
                     first: next_row(),

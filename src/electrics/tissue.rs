@@ -13,10 +13,12 @@
 //! [`TissueStepper::run`] (or [`TissueStepper::step_with`], a run of one step) is one
 //! parallel region: each thread keeps its bands for all the steps of the call, and the
 //! threads meet at a spinning barrier between steps instead of forking and joining at
-//! every step (the private `bands` module). For each row of a band the stepper
-//! writes `L v` of that row into a one-row scratch owned by the band, adds the source,
-//! and calls the model's batched kernel on the row, which reads the old `v` and writes
-//! the new `v` into a second buffer and the states in place. Every cell's new value is
+//! every step (the private `bands` module). The stepper takes the rows of a band a few
+//! at a time (about 800 cells; one row of a wide grid): for each row it writes `L v`
+//! into the band's scratch and adds the source, then it calls the model's batched
+//! kernel once on those rows, which reads the old `v` and writes the new `v` into a
+//! second buffer and the states in place (the rows of a band are contiguous, and a
+//! kernel call of 800 cells pays its set-up a quarter as often as one per 200-cell row). Every cell's new value is
 //! a function of old values only, computed by the same instructions whatever thread
 //! runs it, so the result is bitwise independent of the thread count and of the band
 //! size. All buffers are allocated at construction; a step allocates nothing (a call
@@ -24,10 +26,10 @@
 //!
 //! # Blow-up detection
 //!
-//! Each row's kernel call, [`IonicModel::step_bounded`], also says whether every new
+//! Each kernel call, [`IonicModel::step_bounded`], also says whether every new
 //! value is within [`BLOW_UP_BOUND`](crate::ionic::BLOW_UP_BOUND) (a NaN fails the
 //! check): the Aliev–Panfilov kernel checks in registers as it writes, other models by
-//! default check the row after their `step`, still in L1 cache. On failure the stepper
+//! default check the rows after their `step`, still in L1 cache. On failure the stepper
 //! returns [`Error::BlowUp`] with the time of the step and the node of the first
 //! offending value (smallest flat index, so the report is deterministic too).
 //!
@@ -41,7 +43,7 @@
 //! the time of step `k` is still `t0 + k dt` in `f64`). The coupled path runs it with
 //! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
-use super::bands::{BandRows, BandStep, Offender, Outcome, Region, RegionBuffers, ROWS_PER_BAND};
+use super::bands::{rows_per_band, BandRows, BandStep, Offender, Outcome, Region, RegionBuffers};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{ensure_counts, ensure_finite, ensure_positive, Error, Result};
@@ -367,7 +369,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             dt,
             min_band_rows,
             v_next: vec![T::zero(); grid.len()],
-            region_rows: vec![T::zero(); n_bands * ROWS_PER_BAND * grid.nx()],
+            region_rows: vec![T::zero(); n_bands * rows_per_band(grid.nx()) * grid.nx()],
         })
     }
 
@@ -571,29 +573,27 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
     for BandKernel<'_, T, M, D, S>
 {
     fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender> {
-        let nx = self.nx;
+        let (nx, ns) = (self.nx, self.ns);
         let t = self.t0 + step as f64 * self.dt;
-        let scratch = &mut *rows.scratch;
-        for (r, (v_row_new, s_row)) in rows
+        let chunk = rows.scratch.len();
+        let chunks = rows
             .v_new
-            .chunks_exact_mut(nx)
-            .zip(rows.states.chunks_exact_mut(nx * self.ns))
-            .enumerate()
-        {
-            let j = j0 + r;
-            let field = rows.old.around(r, nx);
-            self.diffusion.apply_row(j, field, scratch);
-            self.source.add_row(t, j, field.here, scratch);
-            let bounded = self.model.step_bounded(
-                self.scheme,
-                self.dt_t,
-                field.here,
-                scratch,
-                s_row,
-                v_row_new,
-            );
+            .chunks_mut(chunk)
+            .zip(rows.states.chunks_mut(chunk * ns))
+            .zip(rows.old.v.chunks(chunk));
+        for (c, ((v_new, states), v_old)) in chunks.enumerate() {
+            let r0 = c * (chunk / nx);
+            let source = &mut rows.scratch[..v_new.len()];
+            for (r, out) in source.chunks_exact_mut(nx).enumerate() {
+                let (j, field) = (j0 + r0 + r, rows.old.around(r0 + r, nx));
+                self.diffusion.apply_row(j, field, out);
+                self.source.add_row(t, j, field.here, out);
+            }
+            let bounded =
+                self.model
+                    .step_bounded(self.scheme, self.dt_t, v_old, source, states, v_new);
             if !bounded {
-                return self.locate(j, v_row_new, s_row);
+                return self.locate(j0 + r0, v_new, states);
             }
         }
         None
@@ -601,7 +601,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
 }
 
 impl<T: Real, M: IonicModel<T>, D: ?Sized, S: ?Sized> BandKernel<'_, T, M, D, S> {
-    /// The first out-of-bounds value of row `j` (a cold path).
+    /// The first out-of-bounds value of the rows from row `j` on (a cold path).
     fn locate(&self, j: usize, v_row: &[T], s_row: &[T]) -> Option<Offender> {
         let bad = |x: &T| is_blow_up(*x);
         let in_v = v_row.iter().position(bad).map(|i| (i, "v", v_row[i]));
