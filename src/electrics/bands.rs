@@ -32,7 +32,7 @@
 //!
 //! # Errors and panics
 //!
-//! A band that meets an out-of-bounds value stops at that row, records the first
+//! A band that meets an out-of-bounds value stops after that kernel call, records the first
 //! offending node and raises a flag; the other bands finish the step and nobody starts
 //! the next one. A panic in a participant (a user's model, say) raises another flag that
 //! makes the others return at once, so the panic reaches the caller instead of leaving a
@@ -58,7 +58,8 @@ pub(super) trait BandStep<T>: Sync {
     /// Advances the rows `j0..` of the band (as many as `rows.v_new` holds) by step
     /// `step` (0-based within the region), reading the old potential of the band and the
     /// rows just outside it from `rows.old`; returns the first out-of-bounds value, if
-    /// any (the band's remaining rows are then left as they are).
+    /// any (the band's rows after those of the kernel call that met it are then left as
+    /// they are).
     fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender>;
 }
 

@@ -17,9 +17,9 @@
 //! at a time (about 800 cells; one row of a wide grid): for each row it writes `L v`
 //! into the band's scratch and adds the source, then it calls the model's batched
 //! kernel once on those rows, which reads the old `v` and writes the new `v` into a
-//! second buffer and the states in place (the rows of a band are contiguous, and a
-//! kernel call of 800 cells pays its set-up a quarter as often as one per 200-cell row). Every cell's new value is
-//! a function of old values only, computed by the same instructions whatever thread
+//! second buffer and the states in place (the rows of a band are contiguous; a call
+//! of 800 cells pays the kernel's set-up a quarter as often as one per 200-cell row).
+//! Every cell's new value is a function of old values only, computed by the same instructions whatever thread
 //! runs it, so the result is bitwise independent of the thread count and of the band
 //! size. All buffers are allocated at construction; a step allocates nothing (a call
 //! allocates a few bytes of bookkeeping per band).
@@ -583,15 +583,15 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
             .zip(rows.old.v.chunks(chunk));
         for (c, ((v_new, states), v_old)) in chunks.enumerate() {
             let r0 = c * (chunk / nx);
-            let source = &mut rows.scratch[..v_new.len()];
-            for (r, out) in source.chunks_exact_mut(nx).enumerate() {
+            let terms = &mut rows.scratch[..v_new.len()];
+            for (r, out) in terms.chunks_exact_mut(nx).enumerate() {
                 let (j, field) = (j0 + r0 + r, rows.old.around(r0 + r, nx));
                 self.diffusion.apply_row(j, field, out);
                 self.source.add_row(t, j, field.here, out);
             }
             let bounded =
                 self.model
-                    .step_bounded(self.scheme, self.dt_t, v_old, source, states, v_new);
+                    .step_bounded(self.scheme, self.dt_t, v_old, terms, states, v_new);
             if !bounded {
                 return self.locate(j0 + r0, v_new, states);
             }
