@@ -32,8 +32,8 @@
 //!
 //! # Errors and panics
 //!
-//! A band that meets an out-of-bounds value stops after that kernel call, records the first
-//! offending node and raises a flag; the other bands finish the step and nobody starts
+//! A band that meets an out-of-bounds value stops after that kernel call, records the
+//! first offending node and raises a flag; the other bands finish the step and nobody starts
 //! the next one. A panic in a participant (a user's model, say) raises another flag that
 //! makes the others return at once, so the panic reaches the caller instead of leaving a
 //! participant spinning.
