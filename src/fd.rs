@@ -16,8 +16,6 @@
 //!
 //! See `docs/discretisation.md` for the stencils and the proofs.
 
-use std::marker::PhantomData;
-
 use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 use crate::real::Real;
@@ -104,13 +102,14 @@ impl<'a, T> StencilRows<'a, T> {
 ///
 /// This is the fast path of the rigid tissue (paper eq. (9) with `F = I`), applied to
 /// fields of `T` (`f64` by default); the conductivities are `f64` and the stencil
-/// weights are rounded to `T` once per row.
+/// weights are computed in `f64` and rounded to `T` once, at construction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConstantDiagonal<T: Real = f64> {
     grid: Grid,
     dxx: f64,
     dyy: f64,
-    precision: PhantomData<T>,
+    /// The weights of [`ConstantDiagonal::weights`] rounded to `T`.
+    stencil: FivePoint<T>,
 }
 
 impl ConstantDiagonal {
@@ -122,31 +121,36 @@ impl ConstantDiagonal {
     pub fn try_new(grid: Grid, dxx: f64, dyy: f64) -> Result<Self> {
         ensure_positive("dxx", dxx)?;
         ensure_positive("dyy", dyy)?;
-        Ok(Self {
-            grid,
-            dxx,
-            dyy,
-            precision: PhantomData,
-        })
+        Ok(ConstantDiagonal::with_stencil(grid, dxx, dyy))
     }
 }
 
 impl<T: Real> ConstantDiagonal<T> {
+    /// The operator for validated conductivities, its stencil rounded to `T`.
+    fn with_stencil(grid: Grid, dxx: f64, dyy: f64) -> Self {
+        let (cx, cy) = stencil_weights(&grid, dxx, dyy);
+        let stencil = FivePoint {
+            c0: T::narrow(-2.0 * (cx + cy)),
+            cx: T::narrow(cx),
+            cy: T::narrow(cy),
+        };
+        Self {
+            grid,
+            dxx,
+            dyy,
+            stencil,
+        }
+    }
+
     /// The same operator on fields of `U`.
     pub fn to_precision<U: Real>(&self) -> ConstantDiagonal<U> {
-        ConstantDiagonal {
-            grid: self.grid,
-            dxx: self.dxx,
-            dyy: self.dyy,
-            precision: PhantomData,
-        }
+        ConstantDiagonal::with_stencil(self.grid, self.dxx, self.dyy)
     }
 
     /// Stencil weights `(cx, cy) = (dxx / h^2, dyy / h^2)`.
     #[inline]
     pub fn weights(&self) -> (f64, f64) {
-        let h2 = self.grid.h() * self.grid.h();
-        (self.dxx / h2, self.dyy / h2)
+        stencil_weights(&self.grid, self.dxx, self.dyy)
     }
 
     /// Conductivities `(dxx, dyy)`.
@@ -162,13 +166,13 @@ impl<T: Real> DiffusionOperator<T> for ConstantDiagonal<T> {
 
     fn apply_row(&self, _j: usize, rows: StencilRows<'_, T>, out: &mut [T]) {
         let nx = self.grid.nx();
-        let (cx, cy) = self.weights();
-        let stencil = FivePoint {
-            c0: T::narrow(-2.0 * (cx + cy)),
-            cx: T::narrow(cx),
-            cy: T::narrow(cy),
-        };
-        five_point_row(&stencil, rows.here, rows.below, rows.above, &mut out[..nx]);
+        five_point_row(
+            &self.stencil,
+            rows.here,
+            rows.below,
+            rows.above,
+            &mut out[..nx],
+        );
     }
 
     fn spectral_radius_bound(&self) -> f64 {
@@ -177,9 +181,15 @@ impl<T: Real> DiffusionOperator<T> for ConstantDiagonal<T> {
     }
 }
 
+/// `(dxx / h^2, dyy / h^2)` on `grid` (1 / time).
+fn stencil_weights(grid: &Grid, dxx: f64, dyy: f64) -> (f64, f64) {
+    let h2 = grid.h() * grid.h();
+    (dxx / h2, dyy / h2)
+}
+
 /// The weights of the 5-point stencil: centre `c0 = -2 (cx + cy)`, `cx = dxx / h^2`,
 /// `cy = dyy / h^2`.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct FivePoint<T> {
     c0: T,
     cx: T,
