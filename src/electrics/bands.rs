@@ -3,13 +3,12 @@
 //! The grid is cut into bands of whole rows. Every band owns, for the whole region, its
 //! rows of the two potential buffers (the old `v` it reads and the new `v` it writes,
 //! swapped after each step), its rows of the ionic states and a scratch of a few rows
-//! ([`scratch_rows`]). The only
-//! data a band needs from another is the row just below its first row and the row just
-//! above its last (the 3-row stencil of [`DiffusionOperator::apply_row`]): after each step
-//! a band publishes its new first and last rows into its two *edge* slots of the step's
-//! parity, and at the next step its neighbours copy them into their *halo* rows. The
-//! slots alternate by parity, so a band never overwrites an edge that a neighbour still
-//! has to read.
+//! ([`scratch_rows`]). The only data a band needs from another is the row just below
+//! its first row and the row just above its last (the 3-row stencil of
+//! [`DiffusionOperator::apply_row`]): after each step a band publishes its new first
+//! and last rows into its two *edge* slots of the step's parity, and at the next step
+//! its neighbours copy them into their *halo* rows. The slots alternate by parity, so a
+//! band never overwrites an edge that a neighbour still has to read.
 //!
 //! # Scheduling
 //!
@@ -33,10 +32,10 @@
 //! # Errors and panics
 //!
 //! A band that meets an out-of-bounds value stops after that kernel call, records the
-//! first offending node and raises a flag; the other bands finish the step and nobody starts
-//! the next one. A panic in a participant (a user's model, say) raises another flag that
-//! makes the others return at once, so the panic reaches the caller instead of leaving a
-//! participant spinning.
+//! first offending node and raises a flag; the other bands finish the step and nobody
+//! starts the next one. A panic in a participant (a user's model, say) raises another
+//! flag that makes the others return at once, so the panic reaches the caller instead
+//! of leaving a participant spinning.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, MutexGuard, PoisonError};

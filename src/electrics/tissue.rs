@@ -19,10 +19,10 @@
 //! kernel once on those rows, which reads the old `v` and writes the new `v` into a
 //! second buffer and the states in place (the rows of a band are contiguous; a call
 //! of 800 cells pays the kernel's set-up a quarter as often as one per 200-cell row).
-//! Every cell's new value is a function of old values only, computed by the same instructions whatever thread
-//! runs it, so the result is bitwise independent of the thread count and of the band
-//! size. All buffers are allocated at construction; a step allocates nothing (a call
-//! allocates a few bytes of bookkeeping per band).
+//! Every cell's new value is a function of old values only, computed by the same
+//! instructions whatever thread runs it, so the result is bitwise independent of the
+//! thread count and of the band size. All buffers are allocated at construction; a
+//! step allocates nothing (a call allocates a few bytes of bookkeeping per band).
 //!
 //! # Blow-up detection
 //!
