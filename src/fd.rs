@@ -20,6 +20,7 @@ use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 use crate::real::Real;
 
+mod lanes;
 mod refill;
 
 pub use refill::TensorRowMut;
@@ -566,7 +567,10 @@ impl<T: Real> DiffusionOperator<T> for TensorDiffusion<T> {
             corner: &w.corner[j * nx..(j + 1) * nx],
             corner_below: &w.corner[jm * nx..(jm + 1) * nx],
         };
-        tensor_row(&rows, &mut out[..nx]);
+        let out = &mut out[..nx];
+        if !lanes::tensor_row(&rows, out) {
+            tensor_row(&rows, out);
+        }
     }
 
     fn spectral_radius_bound(&self) -> f64 {

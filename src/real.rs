@@ -77,6 +77,13 @@ pub trait Real:
     /// `abs_bits(x) <= abs_bits(b)` for every `x` and finite `b` (a comparison that
     /// reduces with an integer `max`, NaN included).
     fn abs_bits(self) -> Self::Bits;
+
+    /// The slices as their concrete type: lets a kernel written per precision with
+    /// explicit SIMD (the AVX-512 stencil rows of [`crate::fd`]) take generic fields.
+    fn slices<const K: usize>(x: [&[Self]; K]) -> RealSlices<'_, K>;
+
+    /// The mutable slice as its concrete type (see [`Real::slices`]).
+    fn slice_mut(x: &mut [Self]) -> RealSliceMut<'_>;
 }
 
 impl Real for f64 {
@@ -106,6 +113,16 @@ impl Real for f64 {
     #[inline(always)]
     fn abs_bits(self) -> u64 {
         self.to_bits() & !(1 << 63)
+    }
+
+    #[inline(always)]
+    fn slices<const K: usize>(x: [&[f64]; K]) -> RealSlices<'_, K> {
+        RealSlices::F64(x)
+    }
+
+    #[inline(always)]
+    fn slice_mut(x: &mut [f64]) -> RealSliceMut<'_> {
+        RealSliceMut::F64(x)
     }
 }
 
@@ -138,6 +155,34 @@ impl Real for f32 {
     fn abs_bits(self) -> u32 {
         self.to_bits() & !(1 << 31)
     }
+
+    #[inline(always)]
+    fn slices<const K: usize>(x: [&[f32]; K]) -> RealSlices<'_, K> {
+        RealSlices::F32(x)
+    }
+
+    #[inline(always)]
+    fn slice_mut(x: &mut [f32]) -> RealSliceMut<'_> {
+        RealSliceMut::F32(x)
+    }
+}
+
+/// Slices of [`Real`] values as their concrete type ([`Real::slices`]).
+#[derive(Debug)]
+pub enum RealSlices<'a, const K: usize> {
+    /// `f64` values.
+    F64([&'a [f64]; K]),
+    /// `f32` values.
+    F32([&'a [f32]; K]),
+}
+
+/// A mutable slice of [`Real`] values as its concrete type ([`Real::slice_mut`]).
+#[derive(Debug)]
+pub enum RealSliceMut<'a> {
+    /// `f64` values.
+    F64(&'a mut [f64]),
+    /// `f32` values.
+    F32(&'a mut [f32]),
 }
 
 /// A choice of [`Real`] at run time (configuration key `precision`, CLI
