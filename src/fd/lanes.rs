@@ -84,7 +84,7 @@ mod x86 {
     /// The rows in one precision: `$t` values in `$v` vectors of `$lanes` lanes, and the
     /// intrinsics of that precision.
     macro_rules! precision {
-        ($name:ident, $t:ty, $v:ty, $lanes:literal, $set1:ident, $add:ident, $sub:ident,
+        ($name:ident, $t:ty, $v:ty, $lanes:literal, $set1:ident, $sub:ident,
          $mul:ident, $fmadd:ident, $fnmadd:ident, $to_int:ident, $from_int:ident,
          $alignr:ident) => {
             pub(super) mod $name {
@@ -218,7 +218,6 @@ mod x86 {
         __m512d,
         8,
         _mm512_set1_pd,
-        _mm512_add_pd,
         _mm512_sub_pd,
         _mm512_mul_pd,
         _mm512_fmadd_pd,
@@ -233,7 +232,6 @@ mod x86 {
         __m512,
         16,
         _mm512_set1_ps,
-        _mm512_add_ps,
         _mm512_sub_ps,
         _mm512_mul_ps,
         _mm512_fmadd_ps,
