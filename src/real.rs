@@ -79,7 +79,8 @@ pub trait Real:
     fn abs_bits(self) -> Self::Bits;
 
     /// The slices as their concrete type: lets a kernel written per precision with
-    /// explicit SIMD (the AVX-512 stencil rows of [`crate::fd`]) take generic fields.
+    /// explicit SIMD (the AVX-512 tensor diffusion row of [`crate::fd`]) take generic
+    /// fields.
     fn slices<const K: usize>(x: [&[Self]; K]) -> RealSlices<'_, K>;
 
     /// The mutable slice as its concrete type (see [`Real::slices`]).
