@@ -253,13 +253,6 @@ mod tests {
             .collect()
     }
 
-    fn avx512() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        return std::arch::is_x86_feature_detected!("avx512f");
-        #[cfg(not(target_arch = "x86_64"))]
-        false
-    }
-
     /// The tensor row against [`Rows::node`] node by node, on rows of every length from
     /// one vector to three and a tail of every size (weights of both signs, so that the
     /// negated corner terms are exercised).
@@ -278,7 +271,7 @@ mod tests {
             };
             let mut out = vec![T::nan(); n];
             let done = tensor_row(&rows, &mut out);
-            assert_eq!(done, avx512() && n >= lanes, "n = {n}");
+            assert_eq!(done, available() && n >= lanes, "n = {n}");
             if !done {
                 assert!(out.iter().all(|x| x.is_nan()), "untouched when not done");
                 continue;
