@@ -123,6 +123,36 @@ fn measurements_turned_off_write_nothing_and_change_no_result() {
 }
 
 #[test]
+fn skipping_the_ecg_leaves_the_summary_and_the_trace_bit_for_bit() {
+    // a contracting tissue, the ECG in the deformed configuration (its default)
+    let mut config = common::small_config();
+    config.coupling.t_end = 40.0;
+    let run = |skip_ecg| {
+        let options = SimulateOptions {
+            skip_ecg,
+            ..SimulateOptions::default()
+        };
+        study::simulate(&config, init().clone(), options, &mut |_, _| {}).unwrap()
+    };
+    let (with, without) = (run(false), run(true));
+    assert!(with.measurements().ecg().is_some());
+    assert!(without.measurements().ecg().is_none());
+    assert!(without.measurements().tips().is_some());
+    assert_eq!(without.trace().samples(), with.trace().samples());
+    assert_eq!(
+        without.recorder().probe_rows(),
+        with.recorder().probe_rows()
+    );
+    let untimed = |s: &Simulation| {
+        let mut json = serde_json::to_value(s.summary()).unwrap();
+        let map = json.as_object_mut().unwrap();
+        assert!(map.remove("timings").is_some() && map.remove("seconds").is_some());
+        json
+    };
+    assert_eq!(untimed(&without), untimed(&with));
+}
+
+#[test]
 fn the_ecg_of_a_contracting_tissue_differs_from_the_reference_one_only_when_it_moves() {
     let mut config = common::small_config();
     config.coupling.t_end = 30.0;

@@ -768,3 +768,34 @@ fn a_plan_file_whose_values_the_configuration_refuses_is_a_format_error() {
     let message = sweep::merge(&[dir], &out).unwrap_err().to_string();
     assert!(message.contains("beta"), "{message}");
 }
+
+#[test]
+fn a_sweep_with_pictures_writes_each_case_as_run_does_with_the_same_record() {
+    let r = reference();
+    let dir = fresh_dir("pictures");
+    let options = SweepOptions {
+        pictures: true,
+        ..options(1, 2, Some(1))
+    };
+    let report = run(&dir, &r.init, options, &|_| {});
+    assert_eq!(report.computed, 1);
+    let case = dir.join("cases/beta0.1_gs0");
+    for name in [
+        "cmax.csv",
+        "probes.csv",
+        "v_end.png",
+        "fields_end.vts",
+        "tips.csv",
+        "ecg.csv",
+    ] {
+        assert!(case.join(name).is_file(), "{name}");
+    }
+    // the ECG computed for the pictures changes nothing the point records
+    let (with, without) = (physics(&dir), physics(&r.dir));
+    assert_eq!(with.len(), 1);
+    assert_eq!(with[0], without[0]);
+    assert_eq!(
+        std::fs::read(case.join("cmax.csv")).unwrap(),
+        std::fs::read(r.dir.join("cases/beta0.1_gs0/cmax.csv")).unwrap()
+    );
+}

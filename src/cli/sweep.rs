@@ -68,7 +68,7 @@ struct RunArgs {
     /// of other configurations are kept in DIR/by-config/<digest>/, never overwritten).
     #[arg(long, default_value = "out/init")]
     init: PathBuf,
-    /// Also write each point's pictures, probes and VTK file into cases/<point>/.
+    /// Also write each point's pictures, probes, tips, ECG and VTK file into cases/<point>/ (without it the ECG is not computed).
     #[arg(long)]
     pictures: bool,
     /// Stop after computing this many points (a rerun continues).

@@ -197,6 +197,12 @@ pub struct SimulateOptions<'a> {
     /// Keep the potential maps at the local maxima of `Cmax`, which
     /// [`Simulation::write_pictures`] draws (`v_peak_*.png`).
     pub peak_frames: bool,
+    /// Do not record the pseudo-ECG of `[output] electrodes`: nothing in the summary
+    /// or the `Cmax` trace depends on it, so a caller that writes no `ecg.csv` (a
+    /// sweep without pictures) saves its cost (a few per cent of a run: the potentials
+    /// of every node at every electrode, and the displacement prolonged for the
+    /// deformed configuration, every `[output] ecg_every` intervals).
+    pub skip_ecg: bool,
 }
 
 /// Runs the case of `config` from `init` (its time is reset to 0) to `[coupling]
@@ -248,7 +254,10 @@ pub fn simulate_observed(
             )
         }
     }
-    let settings = checked_settings(config)?;
+    let mut settings = checked_settings(config)?;
+    if options.skip_ecg {
+        settings.output.electrodes.clear();
+    }
     with_stepper(
         config,
         Simulate {

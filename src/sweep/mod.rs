@@ -56,7 +56,9 @@ pub struct SweepOptions {
     /// The thread budget: each point runs on `max(1, threads / min(jobs, points to
     /// compute))` threads.
     pub threads: usize,
-    /// Also write each point's pictures, probes and VTK file into `cases/<name>/`.
+    /// Also write each point's pictures, probes, measurements (tips, ECG, activation
+    /// maps, as `run` writes them) and VTK file into `cases/<name>/`; without it the
+    /// ECG, which no record holds, is not computed.
     pub pictures: bool,
     /// Stop after computing this many points (the rest stays for a rerun).
     pub max_points: Option<usize>,
@@ -403,6 +405,7 @@ impl Sweep {
             SimulateOptions {
                 checkpoint: None,
                 peak_frames: options.pictures,
+                skip_ecg: !options.pictures,
             },
             &mut progress,
             &mut [&mut StopWhen(stop)],
@@ -418,6 +421,7 @@ impl Sweep {
         if options.pictures {
             simulation.write_probes(&case)?;
             simulation.write_pictures(&case)?;
+            simulation.write_measurements(&case)?;
         }
         let record = PointRecord::new(&config, simulation.into_summary());
         store::write_point(&self.dir, &self.plan, point, &record)?;
