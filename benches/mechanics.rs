@@ -88,6 +88,11 @@ fn kernels(c: &mut Criterion) {
                 chol.solve(&mut x)
             })
         });
+        let mut active = solver(n, LinearSolverKind::FftCg);
+        let spiral = gamma(&grid(n), STEP_PHASE);
+        group.bench_function(BenchmarkId::new("set_activation", n), |b| {
+            b.iter(|| active.set_activation(&spiral).unwrap())
+        });
         let mut cg = SpectralCg::new(problem.lattice());
         group.bench_function(BenchmarkId::new("fft_cg_solve_rtol1e-8", n), |b| {
             b.iter(|| {

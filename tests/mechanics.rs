@@ -644,3 +644,34 @@ fn check_energy_gradient<E: cardiomech::constitutive::StrainEnergy>(energy: E) {
         );
     }
 }
+
+#[test]
+fn the_point_batches_are_the_material_points_lane_by_lane_bit_for_bit() {
+    use cardiomech::constitutive::{batch::LANES, PointBatch};
+    // 5 x 5 elements: a last block of one element and three repeated lanes; nodal
+    // fibres, so that every point has its own fibre
+    let g = grid(5, 5);
+    let directions: Vec<Vec2> = (0..g.len())
+        .map(|p| {
+            let a = 0.7 * p as f64;
+            Vec2::new(a.cos(), a.sin())
+        })
+        .collect();
+    let fibres = FibreField::from_nodal(&g, &directions).unwrap();
+    let mut problem = MechanicsProblem::try_new(g, PaperMaterial::paper(), fibres).unwrap();
+    let gamma: Vec<f64> = (0..g.len()).map(|p| -0.02 * (p % 7) as f64).collect();
+    problem.set_activation(&gamma).unwrap();
+    let lattice = problem.lattice();
+    assert_eq!(lattice.n_blocks(), lattice.n_elements().div_ceil(LANES));
+    for b in 0..lattice.n_blocks() {
+        let elements = lattice.block_elements(b);
+        for (g, batch) in problem.point_block(b).iter().enumerate() {
+            let expected = PointBatch::from_points(|k| problem.points(elements[k])[g]);
+            assert_eq!(
+                format!("{batch:?}"),
+                format!("{expected:?}"),
+                "block {b}, point {g}"
+            );
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! The quasi-static problem: lattice, strain energy, fibres, activation, body force.
 
+use crate::constitutive::batch::{mat_lanes, vec_lanes, ActiveBatch};
 use crate::constitutive::{MaterialPoint, PointBatch, StrainEnergy, Vec2, LANES};
 use crate::error::{Error, Result};
 use crate::fibres::FibreField;
@@ -21,9 +22,9 @@ fn fibre_at(fibres: &FibreField, lattice: &Lattice, e: usize, g: usize) -> Vec2 
     }
 }
 
-/// Fills the point batches of every element block from the material points
-/// (vectorised: compiled for AVX-512, AVX2 and NEON with runtime dispatch).
-#[cardiomech_simd::dispatch(no_fma)]
+/// Fills the point batches of every element block from the material points: the
+/// transposition to lanes in plain (baseline) code, where vectorised it became gathers
+/// and took half of an activation update's time, then the active parts of `Fo`.
 fn refresh_batches(
     lattice: &Lattice,
     points: &[[MaterialPoint; GAUSS_POINTS]],
@@ -32,8 +33,19 @@ fn refresh_batches(
     for (b, block) in batches.iter_mut().enumerate() {
         let elements = lattice.block_elements(b);
         for (g, batch) in block.iter_mut().enumerate() {
-            *batch = PointBatch::from_points(|k| points[elements[k]][g]);
+            batch.fo = mat_lanes(|k| points[elements[k]][g].fo);
+            batch.fibre = vec_lanes(|k| points[elements[k]][g].fibre);
         }
+    }
+    refresh_active(batches);
+}
+
+/// The active parts of `Fo` of every batch ([`ActiveBatch::of`]; vectorised: compiled
+/// for AVX-512, AVX2 and NEON with runtime dispatch).
+#[cardiomech_simd::dispatch(no_fma)]
+fn refresh_active(batches: &mut [[PointBatch; GAUSS_POINTS]]) {
+    for batch in batches.iter_mut().flatten() {
+        batch.active = ActiveBatch::of(&batch.fo, &batch.fibre);
     }
 }
 
