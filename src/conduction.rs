@@ -207,16 +207,15 @@ impl DeformedConduction {
     fn check_deformation(&self, deformation: &Deformation) -> Result<()> {
         self.check_same_grid("deformation", deformation.grid())?;
         let jacobian = deformation.jacobian();
-        let invalid = |j: f64| !((j > 0.0) & j.is_finite());
         const BLOCK: usize = 4096;
         let Some(block) = jacobian
             .par_chunks(BLOCK)
-            .position_first(|c| c.iter().fold(false, |bad, &j| bad | invalid(j)))
+            .position_first(any_invalid_jacobian)
         else {
             return Ok(());
         };
         let idx = (block * BLOCK..jacobian.len())
-            .find(|&idx| invalid(jacobian[idx]))
+            .find(|&idx| invalid_jacobian(jacobian[idx]))
             .expect("the block holds an invalid J");
         Err(Error::InvalidParameter {
             name: "J = det F (prolonged deformation)",
@@ -224,6 +223,25 @@ impl DeformedConduction {
             reason: "must be finite and > 0 at every electrical node",
         })
     }
+}
+
+/// `J` is not finite and positive (NaN included).
+#[inline(always)]
+fn invalid_jacobian(j: f64) -> bool {
+    !((j > 0.0) & (j < f64::INFINITY))
+}
+
+/// Whether any `J` of `jacobian` is [invalid](invalid_jacobian): an integer OR of the
+/// tests over the whole slice, without branches, compiled for AVX-512, AVX2 and NEON
+/// with runtime dispatch (an OR of `bool`s did not vectorise, and in baseline SSE2 the
+/// test became an emulated 64-bit compare: either was a quarter of a whole
+/// [`DeformedConduction::fill`]).
+#[cardiomech_simd::dispatch]
+fn any_invalid_jacobian(jacobian: &[f64]) -> bool {
+    jacobian
+        .iter()
+        .fold(0_u32, |bad, &j| bad | u32::from(invalid_jacobian(j)))
+        != 0
 }
 
 /// Writes the nodal `K` of row `j` of `deformation` under `conduction` into `out`.
@@ -279,5 +297,45 @@ fn for_each_node(
     for (i, ((((&a, &b), &c), &d), ((xx, yy), xy))) in f.zip(out).enumerate() {
         let t = k(i, &Mat2::new(a, b, c, d));
         (*xx, *yy, *xy) = (t.xx, t.yy, t.xy);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vectorised scan finds one invalid `J` anywhere in a slice (body and tail of
+    /// every vector width), for every kind of invalid value, and passes the valid
+    /// extremes.
+    #[test]
+    fn the_jacobian_scan_finds_every_invalid_value_anywhere() {
+        let valid = [1.0, f64::MAX, f64::MIN_POSITIVE, 5e-324, 0.3];
+        let invalid = [
+            0.0,
+            -0.0,
+            -1e-300,
+            -1.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for &j in &valid {
+            assert!(!invalid_jacobian(j), "{j}");
+        }
+        for &j in &invalid {
+            assert!(invalid_jacobian(j), "{j}");
+        }
+        for n in [1, 7, 37] {
+            let base: Vec<f64> = (0..n).map(|k| valid[k % valid.len()]).collect();
+            assert!(!any_invalid_jacobian(&base), "{n}");
+            for at in 0..n {
+                for &j in &invalid {
+                    let mut field = base.clone();
+                    field[at] = j;
+                    assert!(any_invalid_jacobian(&field), "n {n}, at {at}, J {j}");
+                }
+            }
+        }
+        assert!(!any_invalid_jacobian(&[]));
     }
 }
