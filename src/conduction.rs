@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::constitutive::{Mat2, Vec2};
 use crate::error::{ensure_positive, Error, Result};
 use crate::fd::{SymmetricTensor, TensorDiffusion, TensorRowMut};
-use crate::grid::Grid;
+use crate::grid::{any_value, Grid};
 use crate::real::Real;
 use crate::transfer::Deformation;
 
@@ -210,7 +210,7 @@ impl DeformedConduction {
         const BLOCK: usize = 4096;
         let Some(block) = jacobian
             .par_chunks(BLOCK)
-            .position_first(any_invalid_jacobian)
+            .position_first(|c| any_value(c, invalid_jacobian))
         else {
             return Ok(());
         };
@@ -229,19 +229,6 @@ impl DeformedConduction {
 #[inline(always)]
 fn invalid_jacobian(j: f64) -> bool {
     !((j > 0.0) & (j < f64::INFINITY))
-}
-
-/// Whether any `J` of `jacobian` is [invalid](invalid_jacobian): an integer OR of the
-/// tests over the whole slice, without branches, compiled for AVX-512, AVX2 and NEON
-/// with runtime dispatch (an OR of `bool`s did not vectorise, and in baseline SSE2 the
-/// test became an emulated 64-bit compare: either was a quarter of a whole
-/// [`DeformedConduction::fill`]).
-#[cardiomech_simd::dispatch]
-fn any_invalid_jacobian(jacobian: &[f64]) -> bool {
-    jacobian
-        .iter()
-        .fold(0_u32, |bad, &j| bad | u32::from(invalid_jacobian(j)))
-        != 0
 }
 
 /// Writes the nodal `K` of row `j` of `deformation` under `conduction` into `out`.
@@ -304,7 +291,7 @@ fn for_each_node(
 mod tests {
     use super::*;
 
-    /// The vectorised scan finds one invalid `J` anywhere in a slice (body and tail of
+    /// The vectorised scan ([`any_value`]) finds one invalid `J` anywhere in a slice (body and tail of
     /// every vector width), for every kind of invalid value, and passes the valid
     /// extremes.
     #[test]
@@ -327,15 +314,15 @@ mod tests {
         }
         for n in [1, 7, 37] {
             let base: Vec<f64> = (0..n).map(|k| valid[k % valid.len()]).collect();
-            assert!(!any_invalid_jacobian(&base), "{n}");
+            assert!(!any_value(&base, invalid_jacobian), "{n}");
             for at in 0..n {
                 for &j in &invalid {
                     let mut field = base.clone();
                     field[at] = j;
-                    assert!(any_invalid_jacobian(&field), "n {n}, at {at}, J {j}");
+                    assert!(any_value(&field, invalid_jacobian), "n {n}, at {at}, J {j}");
                 }
             }
         }
-        assert!(!any_invalid_jacobian(&[]));
+        assert!(!any_value(&[], invalid_jacobian));
     }
 }

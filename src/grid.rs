@@ -301,15 +301,52 @@ impl Grid {
 /// # Errors
 /// [`Error::NonFinite`] if any entry is NaN or infinite.
 pub fn check_finite(what: &'static str, field: &[f64]) -> Result<()> {
-    match field.iter().position(|x| !x.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(Error::NonFinite { what, index }),
+    let non_finite = |x: f64| !x.is_finite();
+    if !any_value(field, non_finite) {
+        return Ok(());
     }
+    let index = field.iter().position(|&x| non_finite(x));
+    Err(Error::NonFinite {
+        what,
+        index: index.expect("a value is not finite"),
+    })
+}
+
+/// Whether `test` holds for any value of `field`: an integer OR of the tests over the
+/// whole slice, without branches, compiled for AVX-512, AVX2 and NEON with runtime
+/// dispatch (the checks of whole fields on every interval; a search that stops at the
+/// first hit, or an OR of `bool`s, does not vectorise).
+#[cardiomech_simd::dispatch]
+pub(crate) fn any_value(field: &[f64], test: impl Fn(f64) -> bool) -> bool {
+    field.iter().fold(0_u32, |hit, &x| hit | u32::from(test(x))) != 0
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The first non-finite value is reported wherever it is (body and tail of every
+    /// vector width), finite extremes pass.
+    #[test]
+    fn check_finite_reports_the_first_non_finite_value() {
+        let finite = [0.0, -0.0, f64::MAX, f64::MIN, 5e-324, -1.5];
+        for n in [1, 7, 37] {
+            let base: Vec<f64> = (0..n).map(|k| finite[k % finite.len()]).collect();
+            assert!(check_finite("f", &base).is_ok());
+            for at in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut field = base.clone();
+                    field[at] = bad;
+                    field[n - 1] = bad;
+                    match check_finite("f", &field) {
+                        Err(Error::NonFinite { what: "f", index }) => assert_eq!(index, at),
+                        other => panic!("n {n}, at {at}: {other:?}"),
+                    }
+                }
+            }
+        }
+        assert!(check_finite("f", &[]).is_ok());
+    }
 
     #[test]
     fn indexing_round_trips_and_wraps() {
