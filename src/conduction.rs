@@ -291,9 +291,9 @@ fn for_each_node(
 mod tests {
     use super::*;
 
-    /// The vectorised scan ([`any_value`]) finds one invalid `J` anywhere in a slice (body and tail of
-    /// every vector width), for every kind of invalid value, and passes the valid
-    /// extremes.
+    /// The vectorised scan ([`any_value`]) finds one invalid `J` anywhere in a slice
+    /// (body and tail of every vector width), for every kind of invalid value, and
+    /// passes the valid extremes.
     #[test]
     fn the_jacobian_scan_finds_every_invalid_value_anywhere() {
         let valid = [1.0, f64::MAX, f64::MIN_POSITIVE, 5e-324, 0.3];

@@ -305,11 +305,10 @@ pub fn check_finite(what: &'static str, field: &[f64]) -> Result<()> {
     if !any_value(field, non_finite) {
         return Ok(());
     }
-    let index = field.iter().position(|&x| non_finite(x));
-    Err(Error::NonFinite {
-        what,
-        index: index.expect("a value is not finite"),
-    })
+    match field.iter().position(|&x| non_finite(x)) {
+        None => Ok(()),
+        Some(index) => Err(Error::NonFinite { what, index }),
+    }
 }
 
 /// Whether `test` holds for any value of `field`: an integer OR of the tests over the
