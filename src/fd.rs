@@ -16,6 +16,8 @@
 //!
 //! See `docs/discretisation.md` for the stencils and the proofs.
 
+use std::ops::Range;
+
 use crate::error::{ensure_positive, Error, Result};
 use crate::grid::Grid;
 use crate::real::Real;
@@ -51,6 +53,16 @@ pub trait DiffusionOperator<T: Real = f64>: Sync {
     /// Largest stable explicit time step, `2 / spectral_radius_bound()`.
     fn stable_dt(&self) -> f64 {
         2.0 / self.spectral_radius_bound()
+    }
+
+    /// The weights of the operator if it is the 5-point stencil with constant weights
+    /// ([`ConstantDiagonal`]), `None` (the default) otherwise. A stepper may then compute
+    /// the terms of several rows at once over their flat span ([`FivePoint::interior`]
+    /// and [`FivePoint::row_ends`], the same bits as [`DiffusionOperator::apply_row`]);
+    /// the tissue stepper interleaves them with the ionic kernel
+    /// ([`crate::ionic::IonicModel::step_bounded_interleaved`]).
+    fn five_point(&self) -> Option<FivePoint<T>> {
+        None
     }
 
     /// Applies the operator to the whole field `v` (layout of [`crate::grid`]; serial,
@@ -180,6 +192,10 @@ impl<T: Real> DiffusionOperator<T> for ConstantDiagonal<T> {
         let (cx, cy) = self.weights();
         4.0 * (cx + cy)
     }
+
+    fn five_point(&self) -> Option<FivePoint<T>> {
+        Some(self.stencil)
+    }
 }
 
 /// `(dxx / h^2, dyy / h^2)` on `grid` (1 / time).
@@ -188,10 +204,11 @@ fn stencil_weights(grid: &Grid, dxx: f64, dyy: f64) -> (f64, f64) {
     (dxx / h2, dyy / h2)
 }
 
-/// The weights of the 5-point stencil: centre `c0 = -2 (cx + cy)`, `cx = dxx / h^2`,
-/// `cy = dyy / h^2`.
+/// The weights of the 5-point stencil of [`ConstantDiagonal`] rounded to `T`: centre
+/// `c0 = -2 (cx + cy)`, `cx = dxx / h^2`, `cy = dyy / h^2` (1 / time), and the one home
+/// of its formula ([`DiffusionOperator::five_point`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct FivePoint<T> {
+pub struct FivePoint<T> {
     c0: T,
     cx: T,
     cy: T,
@@ -203,6 +220,82 @@ impl<T: Real> FivePoint<T> {
     fn node(self, centre: T, west_east: T, south_north: T) -> T {
         self.cx
             .mul_add(west_east, self.cy.mul_add(south_north, self.c0 * centre))
+    }
+
+    /// The stencil at the nodes `span` of `v`, whole rows of `nx` values each, in order
+    /// and lazily (each value computed as it is pulled; the iterator of slices zipped
+    /// vectorises inside the loop that consumes it): the neighbours of node `k` are
+    /// `v[k - 1]`, `v[k + 1]`, `v[k - nx]` and `v[k + nx]`. That is the stencil of
+    /// [`DiffusionOperator::apply_row`] bit for bit at every node but the first and
+    /// the last of a row, whose west or east neighbour wraps around the row
+    /// (periodic): [`FivePoint::row_ends`] writes those.
+    ///
+    /// # Panics
+    /// If `span.start < nx` or `span.end + nx > v.len()` (a node without its row below
+    /// or above in `v`).
+    #[inline(always)]
+    pub fn interior<'a>(
+        self,
+        v: &'a [T],
+        span: Range<usize>,
+        nx: usize,
+    ) -> impl ExactSizeIterator<Item = T> + 'a {
+        assert!(
+            span.start >= nx && span.end + nx <= v.len(),
+            "FivePoint::interior: the nodes {span:?} need the rows below and above them in v"
+        );
+        let (a, b) = (span.start, span.end);
+        let centre = &v[a..b];
+        let (west, east) = (&v[a - 1..b - 1], &v[a + 1..b + 1]);
+        let (south, north) = (&v[a - nx..b - nx], &v[a + nx..b + nx]);
+        centre
+            .iter()
+            .zip(west.iter().zip(east))
+            .zip(south.iter().zip(north))
+            .map(move |((&c, (&w, &e)), (&s, &n))| self.node(c, w + e, s + n))
+    }
+
+    /// The stencil at the first and the last node (the periodic ends) of every row of
+    /// `v` in `rows`, whole rows of `nx` values with their rows below and above in `v`,
+    /// into the first and last value of the corresponding row of `out` (`out` holds
+    /// the rows `rows`; its other values are left as they are): what
+    /// [`FivePoint::interior`] leaves to do.
+    ///
+    /// # Panics
+    /// If `nx < 2`, `rows.start == 0`, `v` does not hold row `rows.end`, or `out` has
+    /// fewer than `rows.len() * nx` values.
+    pub fn row_ends(self, v: &[T], rows: Range<usize>, nx: usize, out: &mut [T]) {
+        assert!(
+            nx >= 2 && rows.start >= 1 && (rows.end + 1) * nx <= v.len(),
+            "FivePoint::row_ends: rows {rows:?} of {nx} nodes and the rows around them are not all in v"
+        );
+        let field = &v[(rows.start - 1) * nx..(rows.end + 1) * nx];
+        five_point_ends(self, field, nx, &mut out[..rows.len() * nx]);
+    }
+
+    /// The periodic ends of the row `rows.here` into `out[0]` and `out[nx - 1]`,
+    /// `nx = out.len()`.
+    #[inline(always)]
+    fn ends_of_row(self, rows: StencilRows<'_, T>, out: &mut [T]) {
+        let (row, below, above, nx) = (rows.here, rows.below, rows.above, out.len());
+        out[0] = self.node(row[0], row[nx - 1] + row[1], below[0] + above[0]);
+        out[nx - 1] = self.node(
+            row[nx - 1],
+            row[nx - 2] + row[0],
+            below[nx - 1] + above[nx - 1],
+        );
+    }
+}
+
+/// [`FivePoint::row_ends`] of the rows of `out`, `field` holding them with one row
+/// before and one after; compiled like [`five_point_row`] (fused multiply–adds).
+#[cardiomech_simd::dispatch]
+fn five_point_ends<T: Real>(stencil: FivePoint<T>, field: &[T], nx: usize, out: &mut [T]) {
+    let rows = field.windows(3 * nx).step_by(nx);
+    for (around, row_out) in rows.zip(out.chunks_exact_mut(nx)) {
+        let (below, rest) = around.split_at(nx);
+        let (here, above) = rest.split_at(nx);
+        stencil.ends_of_row(StencilRows { below, here, above }, row_out);
     }
 }
 
@@ -219,11 +312,13 @@ fn five_point_row<T: Real>(
     out: &mut [T],
 ) {
     let nx = out.len();
-    out[0] = stencil.node(row[0], row[nx - 1] + row[1], below[0] + above[0]);
-    out[nx - 1] = stencil.node(
-        row[nx - 1],
-        row[nx - 2] + row[0],
-        below[nx - 1] + above[nx - 1],
+    stencil.ends_of_row(
+        StencilRows {
+            below,
+            here: row,
+            above,
+        },
+        out,
     );
     let out = &mut out[1..nx - 1];
     let n = out.len();

@@ -179,6 +179,52 @@ fn reduces_to_the_five_point_stencil() {
     }
 }
 
+/// The 5-point stencil over flat spans of rows (`FivePoint::interior`, then
+/// `FivePoint::row_ends`) is `apply_row` bit for bit, in both precisions, on grids of
+/// 4 to 33 columns, for spans of one row, of several and of every inner row; an
+/// interior span that starts and ends inside rows is too, except at the row ends it
+/// leaves to `row_ends`. The tensor operator has no such form.
+#[test]
+fn five_point_spans_are_the_row_stencil_bit_for_bit() {
+    fn check<T: cardiomech::Real>(rng: &mut XorShift) {
+        for (nx, ny) in [(4, 4), (7, 5), (16, 9), (33, 6)] {
+            let grid = Grid::try_new(nx, ny, 0.7, [-1.0, 2.0]).unwrap();
+            let op = ConstantDiagonal::try_new(grid, 2.0, 0.6)
+                .unwrap()
+                .to_precision::<T>();
+            let stencil = op.five_point().expect("the 5-point operator says so");
+            let v: Vec<T> = rng.field(grid.len()).into_iter().map(T::narrow).collect();
+            let mut reference = vec![T::zero(); v.len()];
+            op.apply(&v, &mut reference);
+            let bits = |x: &T| x.widen().to_bits();
+            let same = |a: &[T], b: &[T]| a.iter().map(bits).eq(b.iter().map(bits));
+            for rows in [1..2, 1..ny - 1, 2..ny - 1, ny - 2..ny - 1] {
+                let span = rows.start * nx..rows.end * nx;
+                let mut out = vec![T::nan(); span.len()];
+                for (o, x) in out.iter_mut().zip(stencil.interior(&v, span.clone(), nx)) {
+                    *o = x;
+                }
+                stencil.row_ends(&v, rows.clone(), nx, &mut out);
+                assert!(same(&out, &reference[span]), "{nx} x {ny}, rows {rows:?}");
+            }
+            let span = nx + 1..(ny - 1) * nx - 1;
+            let values: Vec<T> = stencil.interior(&v, span.clone(), nx).collect();
+            for (k, (x, r)) in span.zip(values.iter().zip(&reference[nx + 1..])) {
+                let column = k % nx;
+                if column != 0 && column != nx - 1 {
+                    assert_eq!(bits(x), bits(r), "{nx} x {ny}, node {k}");
+                }
+            }
+        }
+    }
+    let mut rng = XorShift::new(11);
+    check::<f64>(&mut rng);
+    check::<f32>(&mut rng);
+    let grid = Grid::try_new(8, 8, 1.0, [0.0; 2]).unwrap();
+    let tensor = TensorDiffusion::uniform(grid, SymmetricTensor::diagonal(2.0, 1.0)).unwrap();
+    assert!(tensor.five_point().is_none());
+}
+
 /// Largest eigenvalue of `-L` by power iteration: a lower estimate of the spectral radius.
 fn power_iteration(op: &impl DiffusionOperator, rng: &mut XorShift) -> f64 {
     let mut v = rng.field(op.grid().len());

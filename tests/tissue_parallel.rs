@@ -12,7 +12,7 @@ use cardiomech::electrics::protocol::{Literal, Protocol, Region, Segments};
 use cardiomech::electrics::{Source, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator, StencilRows};
 use cardiomech::ionic::cell::sac_source;
-use cardiomech::ionic::{AlievPanfilov, IonicModel, Scheme};
+use cardiomech::ionic::{AlievPanfilov, IonicModel, Kernel, Scheme};
 use cardiomech::{Error, Grid};
 use common::in_pool;
 
@@ -67,7 +67,17 @@ fn serial_reference(
     n: usize,
     source: &impl Source,
 ) -> TissueState {
-    let model = AlievPanfilov::default();
+    serial_reference_of(AlievPanfilov::default(), grid, state, n, source)
+}
+
+/// [`serial_reference`] of `model`.
+fn serial_reference_of(
+    model: AlievPanfilov,
+    grid: &Grid,
+    state: &TissueState,
+    n: usize,
+    source: &impl Source,
+) -> TissueState {
     let op = ConstantDiagonal::try_new(*grid, 2.0, 1.0).unwrap();
     let (nx, ns) = (grid.nx(), model.n_states());
     let mut v = state.v().to_vec();
@@ -151,6 +161,58 @@ fn any_thread_count_and_band_layout_gives_the_serial_loop_bit_for_bit() {
         s
     });
     assert!(stepped.v() == serial_reference(&grid, &s0, 37, &source).v());
+}
+
+/// The 5-point operator without its [`DiffusionOperator::five_point`] form: the stepper
+/// then computes every row's terms with `apply_row` instead of beside the kernel.
+struct RowByRow(ConstantDiagonal);
+
+impl DiffusionOperator for RowByRow {
+    fn grid(&self) -> &Grid {
+        self.0.grid()
+    }
+    fn apply_row(&self, j: usize, rows: StencilRows<'_, f64>, out: &mut [f64]) {
+        self.0.apply_row(j, rows, out);
+    }
+    fn spectral_radius_bound(&self) -> f64 {
+        self.0.spectral_radius_bound()
+    }
+}
+
+/// Whichever kernel runs and whether the 5-point terms are computed inside the kernel's
+/// loop (the `divide` kernel, `IonicModel::step_bounded_interleaved`), after it (the
+/// other kernel) or row by row (an operator without the 5-point form), the stepper gives
+/// the serial loop bit for bit, on one and two threads. 200 x 120 (bands of 30 and 21
+/// rows, calls of 4 rows) and 512 x 64 (calls of one row, bands of 16 and 8).
+#[test]
+fn the_terms_beside_the_kernel_change_no_bit_for_any_kernel() {
+    for (nx, ny) in [(200, 120), (512, 64)] {
+        let grid = Grid::try_new(nx, ny, 1.0, [-(nx as f64) / 2.0, -(ny as f64) / 2.0]).unwrap();
+        let source = Varying { nx, omega: 0.3 };
+        let s0 = start(&grid);
+        for kernel in [Kernel::Divide, Kernel::DivisionFree] {
+            let model = AlievPanfilov::default().with_kernel(kernel);
+            let reference = serial_reference_of(model, &grid, &s0, 37, &source);
+            let op = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+            for threads in [1, 2] {
+                let (fused, rows) = in_pool(threads, || {
+                    let (mut a, mut b) = (s0.clone(), s0.clone());
+                    TissueStepper::try_new(model, op, Scheme::SemiImplicit, DT)
+                        .unwrap()
+                        .run(&mut a, 37, &source)
+                        .unwrap();
+                    TissueStepper::try_new(model, RowByRow(op), Scheme::SemiImplicit, DT)
+                        .unwrap()
+                        .run(&mut b, 37, &source)
+                        .unwrap();
+                    (a, b)
+                });
+                let at = format!("{nx} x {ny}, {kernel}, {threads} threads");
+                assert!(fused == reference, "{at}: 5-point form");
+                assert!(rows == reference, "{at}: row by row");
+            }
+        }
+    }
 }
 
 /// Adds `value` at one node from time `at` on.

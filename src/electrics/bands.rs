@@ -70,7 +70,8 @@ pub(super) struct BandRows<'a, T> {
     pub v_new: &'a mut [T],
     /// The band's rows of the ionic states (updated in place).
     pub states: &'a mut [T],
-    /// [`scratch_rows`] rows of scratch.
+    /// Twice [`scratch_rows`] rows of scratch: the terms of a kernel call and those of
+    /// the next one, written while the first runs.
     pub scratch: &'a mut [T],
 }
 
@@ -123,8 +124,8 @@ pub(super) enum Outcome {
 }
 
 /// Storage a region borrows: the two potential buffers, the states, and per band
-/// [`scratch_rows`] scratch rows, two halo rows and four edge rows (first and last row,
-/// two parities).
+/// twice [`scratch_rows`] scratch rows, two halo rows and four edge rows (first and last
+/// row, two parities).
 pub(super) struct RegionBuffers<'a, T> {
     pub v: &'a mut [T],
     pub v_next: &'a mut [T],
@@ -146,10 +147,10 @@ pub(super) fn scratch_rows(nx: usize) -> usize {
     (SCRATCH_CELLS / nx).max(1)
 }
 
-/// Rows of storage a region needs per band on a grid of `nx` columns (the scratch, 2
-/// halos, 4 edges).
+/// Rows of storage a region needs per band on a grid of `nx` columns (the two scratches,
+/// 2 halos, 4 edges).
 pub(super) fn rows_per_band(nx: usize) -> usize {
-    scratch_rows(nx) + 6
+    2 * scratch_rows(nx) + 6
 }
 
 /// One band's data, owned by whichever participant claimed its current step.
@@ -273,7 +274,7 @@ impl<'a, T: Real, K: BandStep<T>> Region<'a, T, K> {
             .zip(band_storage)
             .enumerate()
         {
-            let (scratch, rows) = rows.split_at_mut(scratch_rows(nx) * nx);
+            let (scratch, rows) = rows.split_at_mut(2 * scratch_rows(nx) * nx);
             let mut rows = rows.chunks_exact_mut(nx);
             let mut next_row = || rows.next().expect("rows_per_band rows per band");
             let (below, above) = (next_row(), next_row());

@@ -19,6 +19,14 @@
 //! kernel once on those rows, which reads the old `v` and writes the new `v` into a
 //! second buffer and the states in place (the rows of a band are contiguous; a call
 //! of 800 cells pays the kernel's set-up a quarter as often as one per 200-cell row).
+//! Where the operator is the 5-point stencil ([`DiffusionOperator::five_point`], the
+//! rigid tissue), the terms of a call's rows are written during the previous call,
+//! inside the kernel's loop ([`IonicModel::step_bounded_interleaved`]): the band's rows
+//! whose rows below and above are the band's own are one flat span of the old `v`
+//! ([`crate::fd::FivePoint::interior`], the row ends fixed after), and their loads and
+//! multiply–adds fill the ports that the kernel's divides and roots leave idle (the
+//! first call's rows and the band's first and last row are computed row by row, as
+//! are the terms of every other operator). The same operations per cell either way.
 //! Every cell's new value is a function of old values only, computed by the same
 //! instructions whatever thread runs it, so the result is bitwise independent of the
 //! thread count and of the band size. All buffers are allocated at construction; a
@@ -43,8 +51,12 @@
 //! the time of step `k` is still `t0 + k dt` in `f64`). The coupled path runs it with
 //! `TensorDiffusion<T>` and `SacSource<T>` (see [`crate::coupled::CoupledStepper`]).
 
-use super::bands::{rows_per_band, BandRows, BandStep, Offender, Outcome, Region, RegionBuffers};
+use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::bands::{
+    rows_per_band, BandRows, BandStep, Offender, OldBand, Outcome, Region, RegionBuffers,
+};
 
 use crate::error::{ensure_counts, ensure_finite, ensure_positive, Error, Result};
 use crate::fd::DiffusionOperator;
@@ -575,28 +587,107 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized> 
     fn step_band(&self, step: usize, j0: usize, rows: BandRows<'_, T>) -> Option<Offender> {
         let (nx, ns) = (self.nx, self.ns);
         let t = self.t0 + step as f64 * self.dt;
-        let chunk = rows.scratch.len();
-        let chunks = rows
-            .v_new
-            .chunks_mut(chunk)
-            .zip(rows.states.chunks_mut(chunk * ns))
-            .zip(rows.old.v.chunks(chunk));
-        for (c, ((v_new, states), v_old)) in chunks.enumerate() {
-            let r0 = c * (chunk / nx);
-            let terms = &mut rows.scratch[..v_new.len()];
-            for (r, out) in terms.chunks_exact_mut(nx).enumerate() {
-                let (j, field) = (j0 + r0 + r, rows.old.around(r0 + r, nx));
-                self.diffusion.apply_row(j, field, out);
-                self.source.add_row(t, j, field.here, out);
-            }
-            let bounded =
-                self.model
-                    .step_bounded(self.scheme, self.dt_t, v_old, terms, states, v_new);
+        let (old, n_rows) = (rows.old, rows.v_new.len() / nx);
+        let call_rows = rows.scratch.len() / (2 * nx);
+        let (mut terms, mut next_terms) = rows.scratch.split_at_mut(call_rows * nx);
+        let first = 0..call_rows.min(n_rows);
+        self.add_terms(t, j0, old, first, 0..0, terms);
+        for r0 in (0..n_rows).step_by(call_rows) {
+            let r1 = (r0 + call_rows).min(n_rows);
+            let call = Call {
+                v_old: &old.v[r0 * nx..r1 * nx],
+                terms: &terms[..(r1 - r0) * nx],
+                states: &mut rows.states[r0 * nx * ns..r1 * nx * ns],
+                v_new: &mut rows.v_new[r0 * nx..r1 * nx],
+            };
+            let next = r1..(r1 + call_rows).min(n_rows);
+            let bounded = self.call_and_prepare(t, j0, old, call, next, next_terms);
             if !bounded {
+                let v_new = &rows.v_new[r0 * nx..r1 * nx];
+                let states = &rows.states[r0 * nx * ns..r1 * nx * ns];
                 return self.locate(j0 + r0, v_new, states);
             }
+            std::mem::swap(&mut terms, &mut next_terms);
         }
         None
+    }
+}
+
+/// The arrays of one kernel call: cells of a band's rows, their terms ready.
+struct Call<'a, T> {
+    v_old: &'a [T],
+    terms: &'a [T],
+    states: &'a mut [T],
+    v_new: &'a mut [T],
+}
+
+impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>, S: Source<T> + ?Sized>
+    BandKernel<'_, T, M, D, S>
+{
+    /// The kernel call `call`, and the terms of the band's rows `next` into `out` (the
+    /// next call's): where the operator is the 5-point stencil, the rows whose
+    /// neighbours are all in the band's own rows are computed inside the kernel's loop
+    /// ([`IonicModel::step_bounded_interleaved`]), the others (and those of any other
+    /// operator) row by row after it. Returns whether the call's values are bounded.
+    fn call_and_prepare(
+        &self,
+        t: f64,
+        j0: usize,
+        old: OldBand<'_, T>,
+        call: Call<'_, T>,
+        next: Range<usize>,
+        out: &mut [T],
+    ) -> bool {
+        let nx = self.nx;
+        let n_rows = old.v.len() / nx;
+        let out = &mut out[..next.len() * nx];
+        let inner = next.start.max(1)..next.end.min(n_rows.saturating_sub(1));
+        let (scheme, dt) = (self.scheme, self.dt_t);
+        let Call {
+            v_old,
+            terms,
+            states,
+            v_new,
+        } = call;
+        let (bounded, diffused) = match self.diffusion.five_point() {
+            Some(stencil) if !inner.is_empty() => {
+                let span = inner.start * nx..inner.end * nx;
+                let inner_out = &mut out[(inner.start - next.start) * nx..][..span.len()];
+                let work = stencil.interior(old.v, span, nx);
+                let bounded = self.model.step_bounded_interleaved(
+                    scheme, dt, v_old, terms, states, v_new, work, inner_out,
+                );
+                stencil.row_ends(old.v, inner.clone(), nx, inner_out);
+                (bounded, inner)
+            }
+            _ => (
+                self.model
+                    .step_bounded(scheme, dt, v_old, terms, states, v_new),
+                0..0,
+            ),
+        };
+        self.add_terms(t, j0, old, next, diffused, out);
+        bounded
+    }
+
+    /// The terms of the band's rows `rows` into `out`: the diffusion of each row not in
+    /// `diffused` (those already hold it), then the source of every row.
+    fn add_terms(
+        &self,
+        t: f64,
+        j0: usize,
+        old: OldBand<'_, T>,
+        rows: Range<usize>,
+        diffused: Range<usize>,
+        out: &mut [T],
+    ) {
+        for (r, row_out) in rows.zip(out.chunks_exact_mut(self.nx)) {
+            let field = old.around(r, self.nx);
+            if !diffused.contains(&r) {
+                self.diffusion.apply_row(j0 + r, field, row_out);
+            }
+            self.source.add_row(t, j0 + r, field.here, row_out);
+        }
     }
 }
 

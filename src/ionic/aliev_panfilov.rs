@@ -525,20 +525,50 @@ fn batch<T: Real, F: Fn(T, T, T) -> (T, T)>(
 /// `v_new` over the whole batch, then `second` turns it and the old state into the new
 /// pair. Each pass's chain of dependent operations is shorter than the whole update's,
 /// so the out-of-order window holds more cells of it at once.
+///
+/// The second pass also writes `work_out[i] = ` the `i`-th value of `work` beside its
+/// own cell `i` ([`IonicModel::step_bounded_interleaved`]): independent loads and
+/// multiply–adds that run while the cells' roots and divides wait on each other
+/// (`docs/electrics.md` §10). `work_out` is not longer than `v_new`; `work` yields at
+/// least `work_out.len()` values (both checked).
 #[cardiomech_simd::dispatch]
-fn batch_two_pass<T: Real, A: Fn(T, T, T) -> T, B: Fn(T, T) -> (T, T)>(
+#[allow(clippy::too_many_arguments)]
+fn batch_two_pass<
+    T: Real,
+    A: Fn(T, T, T) -> T,
+    B: Fn(T, T) -> (T, T),
+    I: ExactSizeIterator<Item = T>,
+>(
     first: A,
     second: B,
     v: &[T],
     source: &[T],
     w: &mut [T],
     v_new: &mut [T],
+    work: I,
+    work_out: &mut [T],
 ) -> bool {
+    let beside = work_out.len();
+    assert!(
+        beside <= v_new.len().min(w.len()) && work.len() >= beside,
+        "batch_two_pass: {} values of work for {beside} cells beside {} cells",
+        work.len(),
+        v_new.len().min(w.len())
+    );
     for (((vn, &wc), &vc), &s) in v_new.iter_mut().zip(w.iter()).zip(v).zip(source) {
         *vn = first(vc, wc, s);
     }
     let mut check = BoundCheck::new();
-    for (vn, wc) in v_new.iter_mut().zip(w.iter_mut()) {
+    let (v_beside, v_rest) = v_new.split_at_mut(beside);
+    let (w_beside, w_rest) = w.split_at_mut(beside);
+    let cells_beside = v_beside.iter_mut().zip(w_beside.iter_mut());
+    for ((vn, wc), (o, x)) in cells_beside.zip(work_out.iter_mut().zip(work)) {
+        (*vn, *wc) = second(*vn, *wc);
+        check.add(*vn);
+        check.add(*wc);
+        *o = x;
+    }
+    for (vn, wc) in v_rest.iter_mut().zip(w_rest.iter_mut()) {
         (*vn, *wc) = second(*vn, *wc);
         check.add(*vn);
         check.add(*wc);
@@ -624,6 +654,8 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
                 s,
                 w,
                 out,
+                std::iter::empty(),
+                &mut [],
             ),
             (Scheme::SemiImplicit, _) => batch(|v, w, s| c.semi_implicit(v, w, s), v, s, w, out),
             // Rush–Larsen is refused by `supports`/`check_step`; without gates it would
@@ -643,6 +675,39 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
                 out,
             ),
         }
+    }
+
+    /// The `divide` kernel of the semi-implicit scheme pulls `work` into its second
+    /// pass (its roots and divides leave the load and multiply–add ports idle); the
+    /// other kernels, and a `work_out` longer than the batch, step and then write it.
+    fn step_bounded_interleaved<I: ExactSizeIterator<Item = T>>(
+        &self,
+        scheme: Scheme,
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
+        work: I,
+        work_out: &mut [T],
+    ) -> bool {
+        let fits = work_out.len() <= v_new.len().min(states.len());
+        if !(fits && scheme == Scheme::SemiImplicit && self.kernel == Kernel::Divide) {
+            return super::step_then_drain(
+                self, scheme, dt, v, source, states, v_new, work, work_out,
+            );
+        }
+        let c = Coefficients::new(self, dt);
+        batch_two_pass(
+            |v, w, s| c.divide_potential(v, w, s),
+            |v_new, w| c.divide_recovery(v_new, w),
+            v,
+            source,
+            states,
+            v_new,
+            work,
+            work_out,
+        )
     }
 }
 
@@ -773,6 +838,102 @@ mod tests {
                 assert_eq!((bits(&v1), bits(&w1)), (bits(&v2), bits(&w2)));
             }
         }
+    }
+
+    /// `step_bounded_interleaved` is `step_bounded` and a separate copy of the work, bit
+    /// for bit, with the bound check: every kernel and scheme, work over none, some,
+    /// all and more than all of the cells (the last through the plain path), a bad cell
+    /// inside and outside the part stepped beside the work; `f64` and `f32`.
+    #[test]
+    fn interleaved_work_changes_no_bit_of_the_step_or_of_the_work() {
+        fn check<T: Real>() {
+            let n = 37; // a partial last vector in every lane width
+            let v: Vec<T> = (0..n).map(|i| T::narrow((i as f64 * 0.07) % 1.1)).collect();
+            let w0: Vec<T> = (0..n).map(|i| T::narrow((i as f64 * 0.13) % 2.0)).collect();
+            let work: Vec<T> = (0..n + 3)
+                .map(|i| T::narrow(i as f64 * 0.3 - 4.0))
+                .collect();
+            let bits = |x: &[T]| x.iter().map(|y| y.widen().to_bits()).collect::<Vec<_>>();
+            for (scheme, kernel, bad, beside) in [Scheme::SemiImplicit, Scheme::ExplicitEuler]
+                .into_iter()
+                .flat_map(|s| KERNELS.map(|k| (s, k)))
+                .flat_map(|(s, k)| [None, Some(3), Some(30)].map(|b| (s, k, b)))
+                .flat_map(|(s, k, b)| [0, 9, n, n + 3].map(|m| (s, k, b, m)))
+            {
+                let m = AlievPanfilov::default()
+                    .to_precision::<T>()
+                    .with_kernel(kernel);
+                let mut source = vec![T::narrow(0.05); n];
+                if let Some(i) = bad {
+                    source[i] = T::narrow(1e7);
+                }
+                let dt = T::narrow(0.02);
+                let (mut w1, mut v1) = (w0.clone(), vec![T::zero(); n]);
+                let (mut w2, mut v2) = (w0.clone(), vec![T::zero(); n]);
+                let mut out = vec![T::nan(); beside];
+                let stepped = m.step_bounded(scheme, dt, &v, &source, &mut w1, &mut v1);
+                let work_values = work.iter().copied();
+                let interleaved = m.step_bounded_interleaved(
+                    scheme,
+                    dt,
+                    &v,
+                    &source,
+                    &mut w2,
+                    &mut v2,
+                    work_values,
+                    &mut out,
+                );
+                let at = format!(
+                    "{scheme:?} {kernel} {}: bad {bad:?}, {beside} beside",
+                    T::NAME
+                );
+                assert_eq!(stepped, interleaved, "{at}");
+                assert_eq!(stepped, bad.is_none(), "{at}");
+                assert_eq!((bits(&v1), bits(&w1)), (bits(&v2), bits(&w2)), "{at}");
+                assert_eq!(bits(&out), bits(&work[..beside]), "{at}");
+            }
+        }
+        check::<f64>();
+        check::<f32>();
+    }
+
+    /// A model without its own interleaving (the trait's default) steps and then writes
+    /// the work.
+    #[test]
+    fn the_default_interleaving_steps_then_writes_the_work() {
+        let m = crate::ionic::MitchellSchaeffer::default();
+        let n = 21;
+        let v: Vec<f64> = (0..n).map(|i| i as f64 * 0.05).collect();
+        let source = vec![0.01; n];
+        let (mut h1, mut v1) = (vec![0.7; n], vec![0.0; n]);
+        let (mut h2, mut v2, mut out) = (h1.clone(), v1.clone(), vec![f64::NAN; 10]);
+        let scheme = Scheme::ExplicitEuler;
+        let stepped = m.step_bounded(scheme, 0.02, &v, &source, &mut h1, &mut v1);
+        let work = (0..12).map(|i| i as f64);
+        let interleaved =
+            m.step_bounded_interleaved(scheme, 0.02, &v, &source, &mut h2, &mut v2, work, &mut out);
+        assert!(stepped && interleaved);
+        assert_eq!((v1, h1), (v2, h2));
+        assert_eq!(out, (0..10).map(|i| i as f64).collect::<Vec<_>>());
+    }
+
+    #[test]
+    #[should_panic(expected = "values of work")]
+    fn interleaved_work_shorter_than_its_output_is_refused() {
+        let m = AlievPanfilov::default().with_kernel(Kernel::Divide);
+        let (v, source) = (vec![0.1; 8], vec![0.0; 8]);
+        let (mut w, mut v_new, mut out) = (vec![0.0; 8], vec![0.0; 8], vec![0.0; 4]);
+        let work = [1.0, 2.0].into_iter();
+        m.step_bounded_interleaved(
+            Scheme::SemiImplicit,
+            0.02,
+            &v,
+            &source,
+            &mut w,
+            &mut v_new,
+            work,
+            &mut out,
+        );
     }
 
     #[test]

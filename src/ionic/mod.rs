@@ -269,6 +269,77 @@ pub trait IonicModel<T: Real = f64>: Send + Sync {
         self.step(scheme, dt, v, source, states, v_new);
         all_bounded(v_new) && all_bounded(states)
     }
+
+    /// [`IonicModel::step_bounded`], and meanwhile `work_out[i] = ` the `i`-th value of
+    /// `work` for every `i < work_out.len()` (`work` must yield at least that many).
+    ///
+    /// `work` is independent per-cell work of the caller (the tissue stepper's diffusion
+    /// terms of its next kernel call, [`crate::fd::FivePoint::interior`]): lazy values
+    /// that read nothing this call writes. A kernel whose loops wait on long chains of
+    /// dependent operations (divides, roots) may pull them inside its own loop, where
+    /// they use execution ports the chains leave idle; the results are the same either
+    /// way, bit for bit. The default steps and then writes the values (in a loop
+    /// compiled like the kernels, [`drain_into`]); [`AlievPanfilov`]'s `divide` kernel
+    /// interleaves them with its second pass.
+    ///
+    /// # Panics
+    /// As [`IonicModel::step_bounded`]; if `work` yields fewer than `work_out.len()`
+    /// values.
+    #[allow(clippy::too_many_arguments)]
+    fn step_bounded_interleaved<I: ExactSizeIterator<Item = T>>(
+        &self,
+        scheme: Scheme,
+        dt: T,
+        v: &[T],
+        source: &[T],
+        states: &mut [T],
+        v_new: &mut [T],
+        work: I,
+        work_out: &mut [T],
+    ) -> bool
+    where
+        Self: Sized,
+    {
+        step_then_drain(self, scheme, dt, v, source, states, v_new, work, work_out)
+    }
+}
+
+/// The default [`IonicModel::step_bounded_interleaved`]: [`IonicModel::step_bounded`],
+/// then [`drain_into`] (also the fallback of models that interleave only some kernels).
+#[allow(clippy::too_many_arguments)]
+pub fn step_then_drain<T: Real, M: IonicModel<T> + ?Sized, I: ExactSizeIterator<Item = T>>(
+    model: &M,
+    scheme: Scheme,
+    dt: T,
+    v: &[T],
+    source: &[T],
+    states: &mut [T],
+    v_new: &mut [T],
+    work: I,
+    work_out: &mut [T],
+) -> bool {
+    let bounded = model.step_bounded(scheme, dt, v, source, states, v_new);
+    drain_into(work, work_out);
+    bounded
+}
+
+/// `out[i] = ` the `i`-th value of `values` for every `i < out.len()`, compiled for
+/// the kernels' targets (so that the `mul_add`s of lazy values, a stencil's say, are
+/// single instructions).
+///
+/// # Panics
+/// If `values` yields fewer than `out.len()` values.
+#[cardiomech_simd::dispatch]
+pub fn drain_into<T: Real, I: ExactSizeIterator<Item = T>>(values: I, out: &mut [T]) {
+    assert!(
+        values.len() >= out.len(),
+        "drain_into: {} values for {} cells",
+        values.len(),
+        out.len()
+    );
+    for (o, x) in out.iter_mut().zip(values) {
+        *o = x;
+    }
 }
 
 /// Whether every value satisfies `|x| <= BLOW_UP_BOUND` (false for NaN). Branch-free,
