@@ -277,7 +277,9 @@ impl PhaseSingularities {
 /// Marks the plaquettes `(i, i + 1)` between the rows `a0` (lower) and `a1` (upper) of
 /// `v` and of `w` (periodic along the row) whose corners are not all on one side of
 /// the reference, for `v` and for `w`: the only ones that can carry a charge. A loop
-/// without branches over the row, so that it vectorises.
+/// without branches or bounds checks over the row (equal-length shifted slices), so
+/// that it vectorises; compiled for the kernels' targets (AVX-512 mask compares).
+#[cardiomech_simd::dispatch]
 fn mark_candidates(
     v0: &[f64],
     v1: &[f64],
@@ -293,9 +295,14 @@ fn mark_candidates(
         let below = (a < r) & (b < r) & (c < r) & (d < r);
         !(above | below)
     };
-    for i in 0..n - 1 {
-        out[i] = straddles(v0[i], v0[i + 1], v1[i], v1[i + 1], vr)
-            & straddles(w0[i], w0[i + 1], w1[i], w1[i + 1], wr);
+    fn pairs(f: &[f64], n: usize) -> (&[f64], &[f64]) {
+        (&f[..n - 1], &f[1..n])
+    }
+    let ((v0a, v0b), (v1a, v1b)) = (pairs(v0, n), pairs(v1, n));
+    let ((w0a, w0b), (w1a, w1b)) = (pairs(w0, n), pairs(w1, n));
+    for (i, o) in out[..n - 1].iter_mut().enumerate() {
+        *o = straddles(v0a[i], v0b[i], v1a[i], v1b[i], vr)
+            & straddles(w0a[i], w0b[i], w1a[i], w1b[i], wr);
     }
     out[n - 1] = straddles(v0[n - 1], v0[0], v1[n - 1], v1[0], vr)
         & straddles(w0[n - 1], w0[0], w1[n - 1], w1[0], wr);
@@ -367,5 +374,42 @@ fn wrap_angle(a: f64) -> f64 {
         r + TAU
     } else {
         r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vectorised marks against the definition, plaquette by plaquette: rows of
+    /// every length from 2 to 40 (remainders of every lane width), with values above,
+    /// below and exactly at the reference, the periodic last plaquette included.
+    #[test]
+    fn candidates_are_the_plaquettes_whose_corners_straddle_the_reference() {
+        let (vr, wr) = (0.5, 0.25);
+        let value = |k: usize, r: f64| [r - 0.3, r, r + 0.2, r + 0.01][(k * 7 + k / 3) % 4];
+        for n in 2..=40 {
+            let rows: Vec<Vec<f64>> = (0..4)
+                .map(|f| {
+                    (0..n)
+                        .map(|i| value(i * 5 + f * 11 + n, if f < 2 { vr } else { wr }))
+                        .collect()
+                })
+                .collect();
+            let (v0, v1, w0, w1) = (&rows[0], &rows[1], &rows[2], &rows[3]);
+            let mut marks = vec![false; n];
+            mark_candidates(v0, v1, vr, w0, w1, wr, &mut marks);
+            for i in 0..n {
+                let ip = (i + 1) % n;
+                let side = |f0: &[f64], f1: &[f64], r: f64| {
+                    let c = [f0[i], f0[ip], f1[i], f1[ip]];
+                    !(c.iter().all(|&x| x > r) || c.iter().all(|&x| x < r))
+                };
+                let expected = side(v0, v1, vr) && side(w0, w1, wr);
+                assert_eq!(marks[i], expected, "length {n}, plaquette {i}");
+            }
+            let (some, not_all) = (marks.iter().any(|&m| m), marks.iter().any(|&m| !m));
+            assert!((some && not_all) || n < 6, "length {n}: marks {marks:?}");
+        }
     }
 }
