@@ -59,7 +59,11 @@
 //! operations (a divide; a root and a divide) is half as long, so the out-of-order
 //! window holds twice as many cells of it (1.1–1.35x the one-pass row on AMD Zen 5,
 //! `docs/electrics.md` §10; a third pass, splitting the root from the last divide, and
-//! a division-free reciprocal for the last divide were both slower there). Forward
+//! a division-free reciprocal for the last divide were both slower there). The second
+//! pass also takes independent work of the caller into its loop
+//! ([`IonicModel::step_bounded_interleaved`]: the tissue stepper's 5-point terms of its
+//! next call), whose loads and multiply–adds fill ports the roots and divides leave
+//! idle (`docs/electrics.md` §10). Forward
 //! Euler takes its reciprocal with a divide. Which kernel runs is [`AlievPanfilov::kernel`], by
 //! default the host CPU's ([`Kernel::Auto`], table in [`crate::ionic::kernel`]).
 //!
