@@ -651,16 +651,10 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
         let divide = |x: T| T::one() / x;
         let (v, s, w, out) = (v, source, states, v_new);
         match (scheme, self.kernel) {
-            (Scheme::SemiImplicit, Kernel::Divide) => batch_two_pass(
-                |v, w, s| c.divide_potential(v, w, s),
-                |v_new, w| c.divide_recovery(v_new, w),
-                v,
-                s,
-                w,
-                out,
-                std::iter::empty(),
-                &mut [],
-            ),
+            (Scheme::SemiImplicit, Kernel::Divide) => {
+                let no_work = std::iter::empty();
+                self.step_bounded_interleaved(scheme, dt, v, s, w, out, no_work, &mut [])
+            }
             (Scheme::SemiImplicit, _) => batch(|v, w, s| c.semi_implicit(v, w, s), v, s, w, out),
             // Rush–Larsen is refused by `supports`/`check_step`; without gates it would
             // be forward Euler, which is what a caller breaking the contract gets
@@ -682,8 +676,9 @@ impl<T: Real> IonicModel<T> for AlievPanfilov<T> {
     }
 
     /// The `divide` kernel of the semi-implicit scheme pulls `work` into its second
-    /// pass (its roots and divides leave the load and multiply–add ports idle); the
-    /// other kernels, and a `work_out` longer than the batch, step and then write it.
+    /// pass (its roots and divides leave the load and multiply–add ports idle; its
+    /// [`IonicModel::step_bounded`] is this without work); the other kernels, and a
+    /// `work_out` longer than the batch, step and then write it.
     fn step_bounded_interleaved<I: ExactSizeIterator<Item = T>>(
         &self,
         scheme: Scheme,
