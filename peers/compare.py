@@ -1,0 +1,311 @@
+"""Issue 14's measurement protocol in one command: cardiomech's rigid stepping against
+the numba and C/OpenMP peers, the whole `init` process against the numba peer's 30 000
+steps, a coupled `run` against `init`, and whether the two vCPUs run at the same speed
+(the condition under which a two-thread ratio means anything). Own code.
+
+Every process is fresh and runs from the same state (the numba peer's `--dump`); the
+configurations are interleaved round by round, so a drift of the machine's speed moves
+all of them together and the ratios within a round stay comparable. Before each run the
+script waits (up to 60 s) until the machine is idle and records the CPU time of other
+processes during the run (`foreign_cores`), as `../shared/peers/bench_all.py` does.
+
+Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/README.md`):
+
+    .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
+        --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
+        [--kernels auto divide division-free] [--pinned] [--processes] --out compare-out
+
+It prints a markdown report (the CPU from `lscpu` and `/proc/cpuinfo`, the kernel each
+run used, rates and ratios per round, the issue's targets) and appends one JSON line per
+run to `OUT/runs.jsonl`.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+TCK = os.sysconf("SC_CLK_TCK")
+CELLS_TIMES_STEPS = None  # set in main: n * n * steps
+
+
+def cpu_identity():
+    """Vendor, model name, family and model of CPU 0, and whether it has AVX-512F."""
+    info = {}
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if not line.strip():
+                break
+            key, _, value = line.partition(":")
+            info[key.strip()] = value.strip()
+    return {
+        "vendor": info.get("vendor_id", "?"),
+        "model_name": info.get("model name", "?"),
+        "family": info.get("cpu family", "?"),
+        "model": info.get("model", "?"),
+        "avx512f": "avx512f" in info.get("flags", "").split(),
+        "cpus": os.cpu_count(),
+    }
+
+
+def busy_ticks():
+    with open("/proc/stat") as f:
+        x = [int(t) for t in f.readline().split()[1:]]
+    user, nice, system, idle, iowait, irq, softirq, steal = x[:8]
+    return user + nice + system + irq + softirq + steal
+
+
+def wait_idle(threshold=0.05, max_wait=60.0):
+    """Waits until the machine is busy for less than `threshold` of a core over 1 s."""
+    start = time.time()
+    while time.time() - start < max_wait:
+        b0 = busy_ticks()
+        time.sleep(1.0)
+        if (busy_ticks() - b0) / TCK < threshold:
+            return time.time() - start
+    return time.time() - start
+
+
+def measure(cmd, env=None, wait=True):
+    """Runs `cmd` once; returns (stdout, wall seconds, foreign cores during the run)."""
+    waited = wait_idle() if wait else 0.0
+    b0, c0, t0 = busy_ticks(), os.times(), time.perf_counter()
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    b1, c1 = busy_ticks(), os.times()
+    if p.returncode != 0:
+        sys.exit(f"compare.py: {' '.join(cmd)} failed:\n{p.stderr.strip()}")
+    child = (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system)
+    foreign = max((b1 - b0) / TCK - child, 0.0) / wall
+    return p.stdout, wall, round(foreign, 3), round(waited, 1)
+
+
+def json_line(stdout):
+    for line in stdout.splitlines():
+        if line.strip().startswith("{"):
+            return json.loads(line)
+    sys.exit(f"compare.py: no JSON line in:\n{stdout}")
+
+
+class Peers:
+    """The numba and C peers and their shared initial state."""
+
+    def __init__(self, peers_dir, out, n):
+        self.dir, self.out, self.n = peers_dir, out, n
+        self.dump = os.path.join(out, f"dump{n}")
+        self.c_bin = os.path.join(out, "ap2d_omp")
+        if not os.path.exists(self.c_bin):
+            subprocess.check_call(["gcc", "-O3", "-march=native", "-ffast-math", "-fopenmp",
+                                   os.path.join(peers_dir, "c", "ap2d_omp.c"), "-o",
+                                   self.c_bin, "-lm"])
+        if not os.path.exists(os.path.join(self.dump, "v0.f64")):
+            subprocess.check_call([sys.executable, os.path.join(peers_dir, "ap2d_numba.py"),
+                                   "--n", str(n), "--steps", "200", "--threads", "1",
+                                   "--dump", self.dump], stdout=subprocess.DEVNULL)
+            import numpy as np
+            for name in ("v0", "w0"):
+                path = os.path.join(self.dump, name)
+                np.load(path + ".npy").astype("<f8").tofile(path + ".f64")
+
+    def numba(self, threads, steps):
+        cmd = [sys.executable, os.path.join(self.dir, "ap2d_numba.py"), "--n", str(self.n),
+               "--steps", str(steps), "--threads", str(threads)]
+        return cmd, None
+
+    def c(self, threads, steps):
+        cmd = [self.c_bin, "--n", str(self.n), "--steps", str(steps),
+               "--v0", os.path.join(self.dump, "v0.f64"),
+               "--w0", os.path.join(self.dump, "w0.f64")]
+        return cmd, dict(os.environ, OMP_NUM_THREADS=str(threads))
+
+    def cardiomech(self, binary, threads, steps, precision, kernel, out):
+        cmd = [binary, "rigid", "--v0", os.path.join(self.dump, "v0.npy"),
+               "--w0", os.path.join(self.dump, "w0.npy"), "--steps", str(steps),
+               "--peer-layout", "--threads", str(threads), "--precision", precision,
+               "--kernel", kernel, "--out", out]
+        return cmd, None
+
+
+def rate_of(record):
+    return record.get("cell_updates_per_s") or CELLS_TIMES_STEPS / record["seconds"]
+
+
+def rigid_rounds(args, peers, log):
+    """Interleaved rounds of the peers and every cardiomech configuration."""
+    rows = []
+    for threads in args.threads:
+        for r in range(1, args.rounds + 1):
+            configs = [("numba", *peers.numba(threads, args.steps)),
+                       ("C/OpenMP", *peers.c(threads, args.steps))]
+            for name, binary in args.cardiomech:
+                for precision in args.precisions:
+                    for kernel in args.kernels:
+                        out = os.path.join(args.out, "rigid_out")
+                        label = f"{name} {precision} {kernel}"
+                        configs.append((label, *peers.cardiomech(binary, threads, args.steps,
+                                                                 precision, kernel, out)))
+            for label, cmd, env in configs:
+                stdout, wall, foreign, waited = measure(cmd, env)
+                rec = json_line(stdout)
+                row = dict(kind="rigid", label=label, threads=threads, round=r,
+                           rate=rate_of(rec), wall=round(wall, 3), foreign_cores=foreign,
+                           waited_s=waited, kernel=rec.get("kernel"),
+                           checksum_sum_v=rec.get("checksum_sum_v"))
+                log(row)
+                rows.append(row)
+    return rows
+
+
+def pinned_pairs(args, peers, log):
+    """Two one-thread runs at once, pinned on CPUs 0 and 1: each vCPU's own speed."""
+    rows = []
+    name, binary = args.cardiomech[0]
+    for r in range(1, args.rounds + 1):
+        wait_idle()
+        procs = []
+        for cpu in (0, 1):
+            cmd, _ = peers.cardiomech(binary, 1, args.steps, "f64", "auto",
+                                      os.path.join(args.out, f"pinned_{cpu}"))
+            procs.append(subprocess.Popen(["taskset", "-c", str(cpu)] + cmd,
+                                          stdout=subprocess.PIPE, text=True))
+        rates = [rate_of(json_line(p.communicate()[0])) for p in procs]
+        row = dict(kind="pinned", label=f"{name} f64 auto", round=r, cpu0=rates[0],
+                   cpu1=rates[1])
+        log(row)
+        rows.append(row)
+    return rows
+
+
+def processes(args, peers, log):
+    """The whole `init` against numba's 30 000 steps on as many threads as the machine
+    has (`init` and `run` use them all); `run` against `init`."""
+    rows = []
+    threads = os.cpu_count()
+    for r in range(1, args.rounds + 1):
+        cmd, env = peers.numba(threads, 30000)
+        stdout, _, foreign, _ = measure(cmd, env)
+        numba_s = json_line(stdout)["seconds"]
+        row = dict(kind="processes", round=r, threads=threads, numba_steps_s=numba_s,
+                   foreign_numba=foreign)
+        for name, binary in args.cardiomech:
+            init_dir = os.path.join(args.out, f"init_{name}")
+            _, init_wall, f_init, _ = measure([binary, "init", "--out", init_dir])
+            _, run_wall, f_run, _ = measure([binary, "run", "--beta", "0.15", "--gs", "0.15",
+                                             "--fresh", "--init", init_dir, "--out",
+                                             os.path.join(args.out, f"run_{name}")])
+            row[name] = dict(init_s=round(init_wall, 3), run_s=round(run_wall, 3),
+                             foreign_init=f_init, foreign_run=f_run)
+        log(row)
+        rows.append(row)
+    return rows
+
+
+def span(values, fmt="{:.2f}"):
+    lo, hi = min(values), max(values)
+    return fmt.format(lo) if fmt.format(lo) == fmt.format(hi) else f"{fmt.format(lo)}–{fmt.format(hi)}"
+
+
+def report(args, cpu, rigid, pinned, procs):
+    print(f"# cardiomech against the peers\n\nCPU: {cpu['model_name']} ({cpu['vendor']}, "
+          f"family {cpu['family']}, model {cpu['model']}, {cpu['cpus']} CPUs, AVX-512F "
+          f"{'yes' if cpu['avx512f'] else 'no'}); {args.n}², {args.steps} steps, "
+          f"{args.rounds} interleaved rounds; rates in cell-updates/s.\n")
+    for threads in args.threads:
+        rows = [r for r in rigid if r["threads"] == threads]
+        if not rows:
+            continue
+        print(f"## Rigid, {threads} thread(s)\n")
+        print("| configuration | kernel | rate (median, range) | / numba per round | "
+              "/ C per round | sum v against numba's | foreign cores (max) |\n"
+              "|---|---|---|---|---|---|---|")
+        by_round, sums = {}, {}
+        for r in rows:
+            by_round.setdefault(r["round"], {})[r["label"]] = r["rate"]
+            sums.setdefault(r["round"], {})[r["label"]] = r["checksum_sum_v"]
+        for label in dict.fromkeys(r["label"] for r in rows):
+            mine = [r for r in rows if r["label"] == label]
+            rates = [r["rate"] for r in mine]
+            vs = lambda peer: span([by_round[r["round"]][label] / by_round[r["round"]][peer]
+                                    for r in mine])
+            agree = max(abs(sums[r["round"]][label] / sums[r["round"]]["numba"] - 1)
+                        for r in mine)
+            print(f"| {label} | {mine[0]['kernel'] or '–'} | {statistics.median(rates):.3e} "
+                  f"({span(rates, '{:.2e}')}) | {vs('numba')} | {vs('C/OpenMP')} | "
+                  f"{agree:.0e} | {max(r['foreign_cores'] for r in mine):.3f} |")
+        print()
+    if pinned:
+        print("## The two vCPUs (one-thread runs pinned on CPUs 0 and 1 at once)\n")
+        print("| round | CPU 0 | CPU 1 | slower / faster | sum |\n|---|---|---|---|---|")
+        for p in pinned:
+            lo, hi = sorted((p["cpu0"], p["cpu1"]))
+            print(f"| {p['round']} | {p['cpu0']:.3e} | {p['cpu1']:.3e} | {lo / hi:.2f} | "
+                  f"{p['cpu0'] + p['cpu1']:.3e} |")
+        print("\nA sitting counts as quiet for the two-thread targets when the two vCPUs are "
+              "within 5 % of each other in every round.\n")
+    if procs:
+        print("## Processes (whole wall time)\n")
+        print("| round | numba 30 000 steps | " + " | ".join(
+            f"{n} init | {n} run | {n} init / numba | {n} run / init" for n, _ in args.cardiomech)
+            + " |\n|---|---|" + "---|---|---|---|" * len(args.cardiomech))
+        for p in procs:
+            cells = [f"{p[n]['init_s']:.2f} s | {p[n]['run_s']:.2f} s | "
+                     f"{p[n]['init_s'] / p['numba_steps_s']:.2f} | "
+                     f"{p[n]['run_s'] / p[n]['init_s']:.2f}" for n, _ in args.cardiomech]
+            print(f"| {p['round']} | {p['numba_steps_s']:.2f} s | " + " | ".join(cells) + " |")
+        print("\nTargets (issue 14): init / numba <= 1 (goal 1/1.5), run / init <= 1.5.\n")
+
+
+def main():
+    global CELLS_TIMES_STEPS
+    here = os.path.dirname(os.path.abspath(__file__))
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--cardiomech", action="append", metavar="NAME=BINARY",
+                   help="a cardiomech binary to measure (repeat to compare binaries); "
+                        "default new=target/release/cardiomech")
+    p.add_argument("--peers", default=os.path.join(here, "..", "..", "shared", "peers"),
+                   help="the directory of ap2d_numba.py and c/ap2d_omp.c")
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--threads", type=int, nargs="+", default=[2])
+    p.add_argument("--precisions", nargs="+", default=["f64", "f32"], choices=["f64", "f32"])
+    p.add_argument("--kernels", nargs="+", default=["auto"],
+                   choices=["auto", "divide", "division-free"])
+    p.add_argument("--n", type=int, default=200)
+    p.add_argument("--steps", type=int, default=30000)
+    p.add_argument("--pinned", action="store_true", help="measure the vCPUs' own speeds")
+    p.add_argument("--processes", action="store_true", help="time init and run processes")
+    p.add_argument("--no-rigid", action="store_true", help="skip the rigid rounds")
+    p.add_argument("--out", default="compare-out")
+    args = p.parse_args()
+    if args.rounds < 1 or args.n < 4 or args.steps < 1 or min(args.threads) < 1:
+        p.error("--rounds, --steps and --threads must be >= 1 and --n >= 4")
+    specs = args.cardiomech or [f"new={os.path.join(here, '..', 'target', 'release', 'cardiomech')}"]
+    args.cardiomech = []
+    for spec in specs:
+        name, sep, binary = spec.partition("=")
+        if not sep or not name or not os.access(binary, os.X_OK):
+            p.error(f"--cardiomech {spec}: expected NAME=BINARY with an executable BINARY")
+        args.cardiomech.append((name, os.path.abspath(binary)))
+    if not os.path.exists(os.path.join(args.peers, "ap2d_numba.py")):
+        p.error(f"--peers {args.peers}: no ap2d_numba.py there")
+    CELLS_TIMES_STEPS = args.n * args.n * args.steps
+    os.makedirs(args.out, exist_ok=True)
+    cpu = cpu_identity()
+    runs = open(os.path.join(args.out, "runs.jsonl"), "a")
+
+    def log(row):
+        row = dict(row, cpu=cpu)
+        runs.write(json.dumps(row) + "\n")
+        runs.flush()
+        print(json.dumps({k: v for k, v in row.items() if k != "cpu"}), file=sys.stderr)
+
+    peers = Peers(os.path.abspath(args.peers), args.out, args.n)
+    rigid = [] if args.no_rigid else rigid_rounds(args, peers, log)
+    pinned = pinned_pairs(args, peers, log) if args.pinned else []
+    procs = processes(args, peers, log) if args.processes else []
+    report(args, cpu, rigid, pinned, procs)
+
+
+if __name__ == "__main__":
+    main()
