@@ -26,6 +26,7 @@ import statistics
 import subprocess
 import sys
 import time
+import tomllib
 
 TCK = os.sysconf("SC_CLK_TCK")
 CELLS_TIMES_STEPS = None  # set in main: n * n * steps
@@ -192,14 +193,27 @@ def processes(args, peers, log):
         for name, binary in args.cardiomech:
             init_dir = os.path.join(args.out, f"init_{name}")
             _, init_wall, f_init, _ = measure([binary, "init", "--out", init_dir])
+            run_dir = os.path.join(args.out, f"run_{name}")
             _, run_wall, f_run, _ = measure([binary, "run", "--beta", "0.15", "--gs", "0.15",
-                                             "--fresh", "--init", init_dir, "--out",
-                                             os.path.join(args.out, f"run_{name}")])
+                                             "--fresh", "--init", init_dir, "--out", run_dir])
             row[name] = dict(init_s=round(init_wall, 3), run_s=round(run_wall, 3),
-                             foreign_init=f_init, foreign_run=f_run)
+                             foreign_init=f_init, foreign_run=f_run, **run_electrics(run_dir))
         log(row)
         rows.append(row)
     return rows
+
+
+def run_electrics(run_dir):
+    """A coupled run's electrics: its `timings` (s) and wall seconds per cell and step."""
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        summary = json.load(f)
+    with open(os.path.join(run_dir, "config.toml"), "rb") as f:
+        config = tomllib.load(f)
+    grid, coupling = config["tissue"]["grid"], config["coupling"]
+    steps = summary["intervals"] * coupling["mechanics_interval"]
+    electrics = summary["timings"]["electrics"]
+    return dict(electrics_s=electrics,
+                electrics_per_cell_step=electrics / (grid["nx"] * grid["ny"] * steps))
 
 
 def span(values, fmt="{:.2f}"):
@@ -255,6 +269,23 @@ def report(args, cpu, rigid, pinned, procs):
                      f"{p[n]['run_s'] / p[n]['init_s']:.2f}" for n, _ in args.cardiomech]
             print(f"| {p['round']} | {p['numba_steps_s']:.2f} s | " + " | ".join(cells) + " |")
         print("\nTargets (issue 14): init / numba <= 1 (goal 1/1.5), run / init <= 1.5.\n")
+        rigid_here = {(r["label"], r["round"]): r["rate"] for r in rigid
+                      if r["threads"] == procs[0]["threads"]}
+        print("The coupled run's electrics (`timings`) per cell and step against the rigid "
+              f"`f64 auto` rounds on {procs[0]['threads']} threads, and the rest of the run "
+              "over its electrics:\n")
+        print("| round | " + " | ".join(
+            f"{n} coupled step / rigid step | {n} (run - electrics) / electrics"
+            for n, _ in args.cardiomech) + " |\n|---|" + "---|---|" * len(args.cardiomech))
+        for p in procs:
+            cells = []
+            for n, _ in args.cardiomech:
+                rate = rigid_here.get((f"{n} f64 auto", p["round"]))
+                step = p[n]["electrics_per_cell_step"] * rate if rate else None
+                cells.append(f"{step:.2f}" if step else "– (no rigid f64 auto round)")
+                cells.append(f"{(p[n]['run_s'] - p[n]['electrics_s']) / p[n]['electrics_s']:.2f}")
+            print(f"| {p['round']} | " + " | ".join(cells) + " |")
+        print()
 
 
 def main():
