@@ -13,7 +13,8 @@ Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/READM
 
     .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
         --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
-        [--kernels auto divide division-free] [--pinned] [--processes] --out compare-out
+        [--kernels auto divide division-free] [--pinned] [--processes] [--ceiling] \\
+        --out compare-out
 
 It prints a markdown report (the CPU from `lscpu` and `/proc/cpuinfo`, the kernel each
 run used, rates and ratios per round, the issue's targets) and appends one JSON line per
@@ -216,12 +217,53 @@ def run_electrics(run_dir):
                 electrics_per_cell_step=electrics / (grid["nx"] * grid["ny"] * steps))
 
 
+def divider_ceiling(args, cpu, log):
+    """The divide/root unit's ceilings for the peers' and the `divide` kernel's divider
+    work per cell (`peers/c/divider_ceiling.c`, AVX-512F only), on one thread."""
+    if not cpu["avx512f"]:
+        return None
+    here = os.path.dirname(os.path.abspath(__file__))
+    binary = os.path.join(args.out, "divider_ceiling")
+    subprocess.check_call(["gcc", "-O3", "-march=native", "-fopenmp",
+                           os.path.join(here, "c", "divider_ceiling.c"), "-o", binary])
+    stdout, _, foreign, _ = measure([binary], dict(os.environ, OMP_NUM_THREADS="1"))
+    row = dict(json_line(stdout), kind="ceiling", foreign_cores=foreign)
+    log(row)
+    return row
+
+
 def span(values, fmt="{:.2f}"):
     lo, hi = min(values), max(values)
     return fmt.format(lo) if fmt.format(lo) == fmt.format(hi) else f"{fmt.format(lo)}–{fmt.format(hi)}"
 
 
-def report(args, cpu, rigid, pinned, procs):
+def report_ceiling(ceiling, rigid):
+    """The ceilings, and each one-thread configuration's share of its own ceiling."""
+    peers = ceiling["peers_3div_1sqrt_cells_per_s"]
+    divide = ceiling["divide_kernel_2div_1sqrt_cells_per_s"]
+    print("## The divider's ceiling (one thread, `peers/c/divider_ceiling.c`)\n")
+    print(f"3 divides + 1 root per cell (the peers): {peers:.3e} cells/s; 2 divides + 1 root "
+          f"(the `divide` kernel): {divide:.3e}; ratio **{divide / peers:.3f}**, what the "
+          "`divide` kernel can gain over the peers when both are bound by this unit.\n")
+    shares = {}
+    for r in rigid:
+        if r["threads"] != 1:
+            continue
+        if r["label"] in ("numba", "C/OpenMP"):
+            own = peers
+        elif r["kernel"] == "divide" and " f64 " in f" {r['label']} ":
+            own = divide
+        else:
+            continue
+        shares.setdefault(r["label"], []).append(r["rate"] / own)
+    if shares:
+        print("| one thread | share of its ceiling |\n|---|---|")
+        for label, values in shares.items():
+            print(f"| {label} | {span([100 * v for v in values], '{:.0f}')} % |")
+        print()
+
+
+def report(args, cpu, rigid, pinned, procs, ceiling=None):
     print(f"# cardiomech against the peers\n\nCPU: {cpu['model_name']} ({cpu['vendor']}, "
           f"family {cpu['family']}, model {cpu['model']}, {cpu['cpus']} CPUs, AVX-512F "
           f"{'yes' if cpu['avx512f'] else 'no'}); {args.n}², {args.steps} steps, "
@@ -249,6 +291,8 @@ def report(args, cpu, rigid, pinned, procs):
                   f"({span(rates, '{:.2e}')}) | {vs('numba')} | {vs('C/OpenMP')} | "
                   f"{agree:.0e} | {max(r['foreign_cores'] for r in mine):.3f} |")
         print()
+    if ceiling:
+        report_ceiling(ceiling, rigid)
     if pinned:
         print("## The two vCPUs (one-thread runs pinned on CPUs 0 and 1 at once)\n")
         print("| round | CPU 0 | CPU 1 | slower / faster | sum |\n|---|---|---|---|---|")
@@ -305,6 +349,8 @@ def main():
     p.add_argument("--n", type=int, default=200)
     p.add_argument("--steps", type=int, default=30000)
     p.add_argument("--pinned", action="store_true", help="measure the vCPUs' own speeds")
+    p.add_argument("--ceiling", action="store_true",
+                   help="measure the divide/root unit's ceiling for each scheme (AVX-512F)")
     p.add_argument("--processes", action="store_true", help="time init and run processes")
     p.add_argument("--no-rigid", action="store_true", help="skip the rigid rounds")
     p.add_argument("--out", default="compare-out")
@@ -334,8 +380,9 @@ def main():
     peers = Peers(os.path.abspath(args.peers), args.out, args.n)
     rigid = [] if args.no_rigid else rigid_rounds(args, peers, log)
     pinned = pinned_pairs(args, peers, log) if args.pinned else []
+    ceiling = divider_ceiling(args, cpu, log) if args.ceiling else None
     procs = processes(args, peers, log) if args.processes else []
-    report(args, cpu, rigid, pinned, procs)
+    report(args, cpu, rigid, pinned, procs, ceiling)
 
 
 if __name__ == "__main__":
