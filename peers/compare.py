@@ -16,7 +16,7 @@ Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/READM
         [--kernels auto divide division-free] [--pinned] [--processes] [--ceiling] \\
         --out compare-out
 
-It prints a markdown report (the CPU from `lscpu` and `/proc/cpuinfo`, the kernel each
+It prints a markdown report (the CPU from `/proc/cpuinfo`, the kernel each
 run used, rates and ratios per round, the issue's targets) and appends one JSON line per
 run to `OUT/runs.jsonl`.
 """
