@@ -13,7 +13,8 @@ Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/READM
 
     .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
         --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
-        [--kernels auto divide division-free] [--pinned] [--processes] [--ceiling] \\
+        [--kernels auto divide division-free] [--pinned] [--quiet 0.95] [--processes] \\
+        [--ceiling] \\
         --out compare-out
 
 It prints a markdown report (the CPU from `/proc/cpuinfo`, the kernel each
@@ -130,8 +131,9 @@ class Peers:
         return cmd, None
 
 
-def rate_of(record):
-    return record.get("cell_updates_per_s") or CELLS_TIMES_STEPS / record["seconds"]
+def rate_of(record, cells_times_steps=None):
+    return (record.get("cell_updates_per_s")
+            or (cells_times_steps or CELLS_TIMES_STEPS) / record["seconds"])
 
 
 def rigid_rounds(args, peers, log):
@@ -139,6 +141,7 @@ def rigid_rounds(args, peers, log):
     rows = []
     for threads in args.threads:
         for r in range(1, args.rounds + 1):
+            quiet = wait_quiet(args, peers, log) if threads > 1 else None
             configs = [("numba", *peers.numba(threads, args.steps)),
                        ("C/OpenMP", *peers.c(threads, args.steps))]
             for name, binary in args.cardiomech:
@@ -153,26 +156,53 @@ def rigid_rounds(args, peers, log):
                 rec = json_line(stdout)
                 row = dict(kind="rigid", label=label, threads=threads, round=r,
                            rate=rate_of(rec), wall=round(wall, 3), foreign_cores=foreign,
-                           waited_s=waited, kernel=rec.get("kernel"),
+                           waited_s=waited, kernel=rec.get("kernel"), vcpu_balance=quiet,
                            checksum_sum_v=rec.get("checksum_sum_v"))
                 log(row)
                 rows.append(row)
     return rows
 
 
+def pinned_pair(args, peers, steps):
+    """Two one-thread `f64` runs of `steps` steps at once, pinned on CPUs 0 and 1: each
+    vCPU's own rate (cell-updates/s)."""
+    _, binary = args.cardiomech[0]
+    wait_idle()
+    procs = []
+    for cpu in (0, 1):
+        cmd, _ = peers.cardiomech(binary, 1, steps, "f64", "auto",
+                                  os.path.join(args.out, f"pinned_{cpu}"))
+        procs.append(subprocess.Popen(["taskset", "-c", str(cpu)] + cmd,
+                                      stdout=subprocess.PIPE, text=True))
+    return [rate_of(json_line(p.communicate()[0]), args.n * args.n * steps) for p in procs]
+
+
+def balance(rates):
+    """The slower vCPU's rate over the faster's."""
+    return min(rates) / max(rates)
+
+
+def wait_quiet(args, peers, log):
+    """With `--quiet B`: waits (up to `--quiet-tries` short pinned pairs, 5 s apart) until
+    the two vCPUs run within B of each other; returns the last balance measured."""
+    if args.quiet is None:
+        return None
+    steps = max(args.steps // 10, 1000)
+    for attempt in range(1, args.quiet_tries + 1):
+        rates = pinned_pair(args, peers, steps)
+        log(dict(kind="quiet check", attempt=attempt, cpu0=rates[0], cpu1=rates[1]))
+        if balance(rates) >= args.quiet:
+            break
+        time.sleep(5)
+    return round(balance(rates), 3)
+
+
 def pinned_pairs(args, peers, log):
     """Two one-thread runs at once, pinned on CPUs 0 and 1: each vCPU's own speed."""
     rows = []
-    name, binary = args.cardiomech[0]
+    name, _ = args.cardiomech[0]
     for r in range(1, args.rounds + 1):
-        wait_idle()
-        procs = []
-        for cpu in (0, 1):
-            cmd, _ = peers.cardiomech(binary, 1, args.steps, "f64", "auto",
-                                      os.path.join(args.out, f"pinned_{cpu}"))
-            procs.append(subprocess.Popen(["taskset", "-c", str(cpu)] + cmd,
-                                          stdout=subprocess.PIPE, text=True))
-        rates = [rate_of(json_line(p.communicate()[0])) for p in procs]
+        rates = pinned_pair(args, peers, args.steps)
         row = dict(kind="pinned", label=f"{name} f64 auto", round=r, cpu0=rates[0],
                    cpu1=rates[1])
         log(row)
@@ -273,6 +303,11 @@ def report(args, cpu, rigid, pinned, procs, ceiling=None):
         if not rows:
             continue
         print(f"## Rigid, {threads} thread(s)\n")
+        balances = sorted({r["round"]: r["vcpu_balance"] for r in rows
+                           if r.get("vcpu_balance") is not None}.items())
+        if balances:
+            print("vCPU balance before each round (`--quiet`): " + ", ".join(
+                f"{b:.2f}" for _, b in balances) + "\n")
         print("| configuration | kernel | rate (median, range) | / numba per round | "
               "/ C per round | sum v against numba's | foreign cores (max) |\n"
               "|---|---|---|---|---|---|---|")
@@ -349,6 +384,11 @@ def main():
     p.add_argument("--n", type=int, default=200)
     p.add_argument("--steps", type=int, default=30000)
     p.add_argument("--pinned", action="store_true", help="measure the vCPUs' own speeds")
+    p.add_argument("--quiet", type=float, metavar="B",
+                   help="before each two-thread round, wait until short pinned pairs show "
+                        "the two vCPUs within B (e.g. 0.95) of each other")
+    p.add_argument("--quiet-tries", type=int, default=12, metavar="N",
+                   help="pinned pairs to try before running the round anyway (default 12)")
     p.add_argument("--ceiling", action="store_true",
                    help="measure the divide/root unit's ceiling for each scheme (AVX-512F)")
     p.add_argument("--processes", action="store_true", help="time init and run processes")
@@ -357,6 +397,10 @@ def main():
     args = p.parse_args()
     if args.rounds < 1 or args.n < 4 or args.steps < 1 or min(args.threads) < 1:
         p.error("--rounds, --steps and --threads must be >= 1 and --n >= 4")
+    if args.quiet is not None and not 0 < args.quiet <= 1:
+        p.error(f"--quiet {args.quiet}: expected a balance in (0, 1]")
+    if args.quiet_tries < 1:
+        p.error(f"--quiet-tries {args.quiet_tries}: expected >= 1")
     specs = args.cardiomech or [f"new={os.path.join(here, '..', 'target', 'release', 'cardiomech')}"]
     args.cardiomech = []
     for spec in specs:
