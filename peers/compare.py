@@ -14,8 +14,7 @@ Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/READM
     .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
         --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
         [--kernels auto divide division-free] [--pinned] [--quiet 0.95] [--processes] \\
-        [--ceiling] \\
-        --out compare-out
+        [--ceiling] --out compare-out
 
 It prints a markdown report (the CPU from `/proc/cpuinfo`, the kernel each
 run used, rates and ratios per round, the issue's targets) and appends one JSON line per
