@@ -33,15 +33,9 @@ static double *V,*VN,*W,*XF,*YF,*CO,*T0,*T1;
 static const double dt=0.02,k=8,a=0.15,eps=0.002,mu1=0.2,mu2=0.3;
 static inline __m512d westv(__m512d prev,__m512d cur){return _mm512_castsi512_pd(_mm512_alignr_epi64(_mm512_castpd_si512(cur),_mm512_castpd_si512(prev),7));}
 static inline __m512d eastv(__m512d cur,__m512d next){return _mm512_castsi512_pd(_mm512_alignr_epi64(_mm512_castpd_si512(next),_mm512_castpd_si512(cur),1));}
-// tensor block q of row j (periodic rows j-1, j+1 inside the band for simplicity)
-static inline __m512d tblock(int j,int q){
-  int jm=(j+NR-1)%NR, jp=(j+1)%NR; const double* rows[6]={V+j*NX,V+jp*NX,V+jm*NX,XF+j*NX,CO+j*NX,CO+jm*NX};
-  __m512d w_[6],c_[6],e_[6];
-  for(int r=0;r<6;r++){const double*x=rows[r]; __m512d c=_mm512_loadu_pd(x+q*L);
-    __m512d p= q? _mm512_loadu_pd(x+(q-1)*L): _mm512_loadu_pd(x+NX-L);
-    __m512d n= q<NX/L-1? _mm512_loadu_pd(x+(q+1)*L): _mm512_loadu_pd(x);
-    w_[r]=westv(p,c); c_[r]=c; e_[r]=eastv(c,n);}
-  __m512d yf=_mm512_loadu_pd(YF+j*NX+q*L), yb=_mm512_loadu_pd(YF+jm*NX+q*L);
+// the stencil's edges E, W, N, S, NE, SW, NW, SE on the shifted rows [here, above, below,
+// x_face, corner, corner_below] (west, centre, east) and the y-face rows
+static inline __m512d edges(const __m512d *w_, const __m512d *c_, const __m512d *e_, __m512d yf, __m512d yb){
   __m512d c=c_[0], acc=_mm512_mul_pd(c_[3],_mm512_sub_pd(e_[0],c));
   acc=_mm512_fmadd_pd(w_[3],_mm512_sub_pd(w_[0],c),acc);
   acc=_mm512_fmadd_pd(yf,_mm512_sub_pd(c_[1],c),acc);
@@ -51,6 +45,17 @@ static inline __m512d tblock(int j,int q){
   acc=_mm512_fnmadd_pd(w_[4],_mm512_sub_pd(w_[1],c),acc);
   acc=_mm512_fnmadd_pd(c_[5],_mm512_sub_pd(e_[2],c),acc);
   return acc;
+}
+// tensor block q of row j (periodic rows j-1, j+1 inside the band for simplicity)
+static inline __m512d tblock(int j,int q){
+  int jm=(j+NR-1)%NR, jp=(j+1)%NR; const double* rows[6]={V+j*NX,V+jp*NX,V+jm*NX,XF+j*NX,CO+j*NX,CO+jm*NX};
+  __m512d w_[6],c_[6],e_[6];
+  for(int r=0;r<6;r++){const double*x=rows[r]; __m512d c=_mm512_loadu_pd(x+q*L);
+    __m512d p= q? _mm512_loadu_pd(x+(q-1)*L): _mm512_loadu_pd(x+NX-L);
+    __m512d n= q<NX/L-1? _mm512_loadu_pd(x+(q+1)*L): _mm512_loadu_pd(x);
+    w_[r]=westv(p,c); c_[r]=c; e_[r]=eastv(c,n);}
+  __m512d yf=_mm512_loadu_pd(YF+j*NX+q*L), yb=_mm512_loadu_pd(YF+jm*NX+q*L);
+  return edges(w_,c_,e_,yf,yb);
 }
 static inline void pass1(int i0,int n,const double*terms){
   __m512d DT=_mm512_set1_pd(dt),K=_mm512_set1_pd(dt*k),A=_mm512_set1_pd(a),ONE=_mm512_set1_pd(1);
@@ -109,15 +114,7 @@ static inline __m512d tblock_carry(Carry *cs,int q){
   for(int r=0;r<6;r++){__m512d n= q<NX/L-1? _mm512_loadu_pd(cs->rows[r]+(q+1)*L): _mm512_loadu_pd(cs->rows[r]);
     w_[r]=westv(cs->prev[r],cs->cur[r]); c_[r]=cs->cur[r]; e_[r]=eastv(cs->cur[r],n); cs->prev[r]=cs->cur[r]; cs->cur[r]=n;}
   __m512d yf=_mm512_loadu_pd(YF+j*NX+q*L), yb=_mm512_loadu_pd(YF+jm*NX+q*L);
-  __m512d c=c_[0], acc=_mm512_mul_pd(c_[3],_mm512_sub_pd(e_[0],c));
-  acc=_mm512_fmadd_pd(w_[3],_mm512_sub_pd(w_[0],c),acc);
-  acc=_mm512_fmadd_pd(yf,_mm512_sub_pd(c_[1],c),acc);
-  acc=_mm512_fmadd_pd(yb,_mm512_sub_pd(c_[2],c),acc);
-  acc=_mm512_fmadd_pd(c_[4],_mm512_sub_pd(e_[1],c),acc);
-  acc=_mm512_fmadd_pd(w_[5],_mm512_sub_pd(w_[2],c),acc);
-  acc=_mm512_fnmadd_pd(w_[4],_mm512_sub_pd(w_[1],c),acc);
-  acc=_mm512_fnmadd_pd(c_[5],_mm512_sub_pd(e_[2],c),acc);
-  return acc;
+  return edges(w_,c_,e_,yf,yb);
 }
 static void trows_carry(int r0,int r1,double*out){Carry cs; for(int j=r0;j<r1;j++){carry_start(&cs,j); for(int q=0;q<NX/L;q++)_mm512_storeu_pd(out+(j-r0)*NX+q*L,tblock_carry(&cs,q));}}
 static void step_inter_carry(void){
