@@ -317,8 +317,9 @@ def report(args, cpu, rigid, pinned, procs, ceiling=None):
         for label in dict.fromkeys(r["label"] for r in rows):
             mine = [r for r in rows if r["label"] == label]
             rates = [r["rate"] for r in mine]
-            vs = lambda peer: span([by_round[r["round"]][label] / by_round[r["round"]][peer]
-                                    for r in mine])
+            def vs(peer, mine=mine, label=label):
+                return span([by_round[r["round"]][label] / by_round[r["round"]][peer]
+                             for r in mine])
             agree = max(abs(sums[r["round"]][label] / sums[r["round"]]["numba"] - 1)
                         for r in mine)
             print(f"| {label} | {mine[0]['kernel'] or '–'} | {statistics.median(rates):.3e} "
