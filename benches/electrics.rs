@@ -30,6 +30,8 @@
 
 use std::hint::black_box;
 
+mod common;
+
 use cardiomech::coupled::{SacForm, SacSource, StretchActivatedCurrent};
 use cardiomech::electrics::{NoSource, Source, TissueState, TissueStepper};
 use cardiomech::electrics::{Prerun, Tissue};
@@ -265,15 +267,7 @@ fn kernel_variants(c: &mut Criterion) {
         cpu.describe(),
         Kernel::Auto.resolve()
     );
-    let tissue = Tissue {
-        grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
-        ..Tissue::default()
-    };
-    let prerun = Prerun {
-        t_end: 40.0,
-        ..Prerun::default()
-    };
-    let state = prerun.run_paper_in::<f64>(&tissue).unwrap();
+    let (tissue, state) = common::paper_tissue_at_40();
     let mut group = c.benchmark_group("kernel_variants");
     for kernel in [Kernel::DivisionFree, Kernel::Divide] {
         let tissue = Tissue { kernel, ..tissue };

@@ -18,11 +18,13 @@
 
 use std::time::Instant;
 
-use cardiomech::electrics::{NoSource, Prerun, Tissue, TissueState, TissueStepper};
+use cardiomech::electrics::{NoSource, Tissue, TissueState, TissueStepper};
 use cardiomech::fd::{ConstantDiagonal, DiffusionOperator, StencilRows};
 use cardiomech::host::Cpu;
 use cardiomech::ionic::Kernel;
 use cardiomech::{Grid, Real};
+
+mod common;
 
 /// The 5-point operator without its `five_point` form.
 struct RowByRow<T: Real>(ConstantDiagonal<T>);
@@ -113,15 +115,7 @@ fn main() {
         Cpu::host().describe(),
         Kernel::Auto.resolve()
     );
-    let tissue = Tissue {
-        grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
-        ..Tissue::default()
-    };
-    let prerun = Prerun {
-        t_end: 40.0,
-        ..Prerun::default()
-    };
-    let start = prerun.run_paper_in::<f64>(&tissue).unwrap();
+    let (tissue, start) = common::paper_tissue_at_40();
     for threads in [1, 2] {
         alternate::<f64>(&tissue, &start, threads, rounds, steps);
         alternate::<f32>(&tissue, &start, threads, rounds, steps);
