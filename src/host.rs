@@ -1,6 +1,7 @@
 //! The machine a process runs on: the CPU's identity (vendor, family, model, brand
-//! string), and the limits every thread count and every large allocation of the crate is
-//! checked against ([`MAX_THREADS`], [`ensure_memory`]).
+//! string), the limits every thread count and every large allocation of the crate is
+//! checked against ([`MAX_THREADS`], [`ensure_memory`]), and an allocator that puts large
+//! blocks on cache-line boundaries for the vector kernels ([`CacheLineAligned`]).
 //!
 //! # The CPU
 //!
@@ -10,11 +11,102 @@
 //! process (`CPUID` on x86-64 through `raw-cpuid`; other architectures report an
 //! unknown vendor) and recorded in `summary.json` and the benchmark output.
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::OnceLock;
 
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+
+/// A global allocator that starts every block of at least [`CacheLineAligned::FROM_BYTES`]
+/// bytes on a 64-byte boundary (a cache line, and an AVX-512 vector), and otherwise is
+/// the system allocator. Install it in a binary with
+///
+/// ```ignore
+/// #[global_allocator]
+/// static ALLOCATOR: cardiomech::host::CacheLineAligned = cardiomech::host::CacheLineAligned;
+/// ```
+///
+/// as the `cardiomech` program does. The system allocator gives a large `Vec<f64>` 16
+/// bytes past a 64-byte boundary (glibc's `malloc`), so that every vector load and store
+/// of the kernels' rows is split across two cache lines. Aligned, the rows of a 200-wide
+/// field start on a line (200 values of 8 bytes are 25 lines). It changes no bit of any
+/// result (the computation does not depend on addresses); on AMD EPYC Zen 5 it makes a
+/// coupled run's electrics faster (`docs/electrics.md` §10, session 22).
+///
+/// This is the crate's second `unsafe`: [`GlobalAlloc`] is an unsafe trait. Each method
+/// passes its arguments to [`System`] with the alignment raised by
+/// [`CacheLineAligned::layout`], a function of the layout alone, so that a block is
+/// always freed and resized with the layout it was allocated with; a `realloc` across
+/// [`CacheLineAligned::FROM_BYTES`] allocates, copies and frees.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CacheLineAligned;
+
+impl CacheLineAligned {
+    /// The smallest block that is aligned (bytes): below it, the alignment asked for.
+    pub const FROM_BYTES: usize = 1024;
+    /// The alignment of blocks of at least [`CacheLineAligned::FROM_BYTES`] bytes.
+    pub const ALIGN: usize = 64;
+
+    /// The layout the system allocator is asked for: `layout` with its alignment raised
+    /// to [`CacheLineAligned::ALIGN`] if it has at least
+    /// [`CacheLineAligned::FROM_BYTES`] bytes.
+    pub fn layout(layout: Layout) -> Layout {
+        if layout.size() >= Self::FROM_BYTES && layout.align() < Self::ALIGN {
+            Layout::from_size_align(layout.size(), Self::ALIGN).unwrap_or(layout)
+        } else {
+            layout
+        }
+    }
+}
+
+// SAFETY: every call is the system allocator's with the layout mapped by
+// `CacheLineAligned::layout`, which keeps the size and only raises the alignment (so the
+// block satisfies the caller's layout) and depends on the layout alone (so `dealloc`
+// and `realloc` see the layout the block was allocated with, as `System` requires).
+unsafe impl GlobalAlloc for CacheLineAligned {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract (non-zero size), unchanged by the mapping.
+        unsafe { System.alloc(Self::layout(layout)) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: as `alloc`.
+        unsafe { System.alloc_zeroed(Self::layout(layout)) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by this allocator with `layout`, hence by
+        // `System` with `Self::layout(layout)`.
+        unsafe { System.dealloc(ptr, Self::layout(layout)) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let Ok(new_layout) = Layout::from_size_align(new_size, layout.align()) else {
+            return std::ptr::null_mut();
+        };
+        let (old, new) = (Self::layout(layout), Self::layout(new_layout));
+        if old.align() == new.align() {
+            // SAFETY: `ptr` was allocated by `System` with `old`, and the block it
+            // returns has the alignment `new` asks for: the one `dealloc` will map
+            // `new_layout` to.
+            return unsafe { System.realloc(ptr, old, new_size) };
+        }
+        // Across `FROM_BYTES` the alignments differ. SAFETY: a new block of the new
+        // layout (non-zero size: the caller's contract), the old block's first bytes
+        // copied into it (both valid for that many bytes, and distinct blocks), then the
+        // old block freed with its own layout; on failure the old block is left as it
+        // was, as `realloc` requires.
+        unsafe {
+            let new = self.alloc(new_layout);
+            if !new.is_null() {
+                std::ptr::copy_nonoverlapping(ptr, new, layout.size().min(new_size));
+                self.dealloc(ptr, layout);
+            }
+            new
+        }
+    }
+}
 
 /// Most threads a thread count of the crate may ask for (`cardiomech rigid --threads`,
 /// `RAYON_NUM_THREADS`, [`crate::sweep::SweepOptions`]): beyond it a request is refused

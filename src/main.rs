@@ -5,6 +5,11 @@ use clap::{Parser, Subcommand};
 #[macro_use]
 mod cli;
 
+/// Large blocks (the fields) on cache-line boundaries: the same bits, faster kernels
+/// (`cardiomech::host::CacheLineAligned`).
+#[global_allocator]
+static ALLOCATOR: cardiomech::host::CacheLineAligned = cardiomech::host::CacheLineAligned;
+
 /// Cardiac electromechanics: spiral waves on a contractile tissue.
 #[derive(Parser)]
 #[command(name = "cardiomech", version, about)]

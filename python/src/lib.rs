@@ -14,6 +14,11 @@ mod watch;
 
 use pyo3::prelude::*;
 
+/// The fields on cache-line boundaries, as in the `cardiomech` program (the same bits,
+/// faster kernels: `cardiomech::host::CacheLineAligned`).
+#[global_allocator]
+static ALLOCATOR: cardiomech::host::CacheLineAligned = cardiomech::host::CacheLineAligned;
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
