@@ -15,7 +15,8 @@
 //! run falls by 20–30 % against the ionic kernel's (`docs/electrics.md` §10). The same
 //! shifts on the 5-point row of the rigid tissue gained nothing there (that row waits
 //! on the potential streamed from L2, not on its loads), so it stays autovectorised.
-//! The one `unsafe` of the crate is the call of the `#[target_feature(enable =
+//! One of the crate's two `unsafe` uses (the other is the allocator
+//! `host::CacheLineAligned`) is the call of the `#[target_feature(enable =
 //! "avx512f")]` functions below, after `is_x86_feature_detected!("avx512f")` has said
 //! that the CPU executes them.
 
