@@ -52,8 +52,8 @@ impl CacheLineAligned {
     /// to [`CacheLineAligned::ALIGN`] if it has at least
     /// [`CacheLineAligned::FROM_BYTES`] bytes.
     pub fn layout(layout: Layout) -> Layout {
-        if layout.size() >= Self::FROM_BYTES && layout.align() < Self::ALIGN {
-            Layout::from_size_align(layout.size(), Self::ALIGN).unwrap_or(layout)
+        if layout.size() >= Self::FROM_BYTES {
+            layout.align_to(Self::ALIGN).unwrap_or(layout)
         } else {
             layout
         }
