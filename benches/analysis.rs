@@ -2,6 +2,8 @@
 //! the per-sample cost of the analysis. Peer: `/work/shared/peers/xcorr_peer.py --n 200`
 //! (numpy rfft2: means, norms, two forward transforms, one inverse, arg-max).
 
+mod aligned;
+
 use std::hint::black_box;
 
 use cardiomech::analysis::{Correlation, Correlator};

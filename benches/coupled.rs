@@ -19,6 +19,8 @@
 //! (electrics, mechanics, transfer) over all iterations is printed at the end.
 //! `cargo bench --bench coupled`.
 
+mod aligned;
+
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;

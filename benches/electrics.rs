@@ -28,6 +28,8 @@
 //! throughput per cell-update; the others call one step at a time, so each pays the start
 //! of a region (the wake-up of a helper thread).
 
+mod aligned;
+
 use std::hint::black_box;
 
 mod common;

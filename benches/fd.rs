@@ -2,6 +2,8 @@
 //! stepper does once per mechanics interval (transfer, conductivity refill).
 //! `cargo bench --bench fd`.
 
+mod aligned;
+
 use std::hint::black_box;
 
 use cardiomech::conduction::{Conductivity, DeformedConduction, FibreField};

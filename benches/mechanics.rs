@@ -6,6 +6,8 @@
 //! `cargo bench --bench mechanics`; compare with `peers/spsolve_peer.py` (same machine,
 //! same session).
 
+mod aligned;
+
 use std::f64::consts::TAU;
 
 use cardiomech::constitutive::PaperMaterial;

@@ -16,6 +16,8 @@
 //! row-by-row time / beside time (above 1: computing the terms beside the kernel is
 //! faster).
 
+mod aligned;
+
 use std::time::Instant;
 
 use cardiomech::electrics::{NoSource, Tissue, TissueState, TissueStepper};
