@@ -1,12 +1,17 @@
-//! One normalised periodic cross-correlation maximum of a 200 x 200 map (paper eq. (33)),
-//! the per-sample cost of the analysis. Peer: `/work/shared/peers/xcorr_peer.py --n 200`
-//! (numpy rfft2: means, norms, two forward transforms, one inverse, arg-max).
+//! The per-sample costs of a coupled run's analysis on the paper's 200 x 200 grid: one
+//! normalised periodic cross-correlation maximum (paper eq. (33); peer:
+//! `/work/shared/peers/xcorr_peer.py --n 200`, numpy rfft2: means, norms, two forward
+//! transforms, one inverse, arg-max) and one pseudo-ECG sample at the default two
+//! electrodes on the deformed tissue.
 
 mod aligned;
 
 use std::hint::black_box;
 
 use cardiomech::analysis::{Correlation, Correlator};
+use cardiomech::conduction::{Conductivity, FibreField};
+use cardiomech::measure::{Placement, PseudoEcg};
+use cardiomech::transfer::Deformation;
 use cardiomech::Grid;
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -36,5 +41,24 @@ fn correlation(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, correlation);
+/// `phi` at `[output]`'s default electrodes for the test frame on a sheet moved by
+/// `u = (2.5, -1.25)` (`F = I`): the deformed path of every sample of a coupled run.
+fn pseudo_ecg(c: &mut Criterion) {
+    let grid = Grid::paper_electrical();
+    let (_, frame) = test_pair(&grid);
+    let electrodes = vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]];
+    let conductivity = Conductivity::Fixed { dxx: 2.0, dyy: 1.0 };
+    let mut ecg = PseudoEcg::try_new(grid, electrodes, conductivity, FibreField::paper()).unwrap();
+    let identity = Deformation::identity(grid);
+    let displacement: Vec<f64> = (0..grid.len()).flat_map(|_| [2.5, -1.25]).collect();
+    let placement = Placement::Deformed {
+        deformation: &identity,
+        displacement: &displacement,
+    };
+    c.bench_function("pseudo-ecg 200x200 deformed, 2 electrodes", |b| {
+        b.iter(|| ecg.potentials(black_box(&frame), placement).unwrap())
+    });
+}
+
+criterion_group!(benches, correlation, pseudo_ecg);
 criterion_main!(benches);

@@ -139,7 +139,10 @@ impl PseudoEcg {
         let (g, ne) = (self.grid, self.electrodes.len());
         let rows: Vec<Vec<f64>> = (0..g.ny())
             .into_par_iter()
-            .map(|j| self.row_sums(j, placement))
+            .map_init(
+                || RowScratch::new(g.nx()),
+                |scratch, j| self.row_sums(j, placement, scratch),
+            )
             .collect();
         let mut phi = vec![0.0; ne];
         for row in rows {
@@ -148,38 +151,34 @@ impl PseudoEcg {
         Ok(phi)
     }
 
-    /// The sums over row `j` of `h^2 J (D F^-T Grad V) · (x - e) / r^3`, per electrode.
-    fn row_sums(&self, j: usize, placement: Placement<'_>) -> Vec<f64> {
+    /// The sums over row `j` of `h^2 J (D F^-T Grad V) · (x - e) / r^3`, per electrode,
+    /// with the row's positions and fluxes in `scratch`.
+    fn row_sums(&self, j: usize, placement: Placement<'_>, scratch: &mut RowScratch) -> Vec<f64> {
         let g = self.grid;
-        let (nx, row) = (g.nx(), j * g.nx()..(j + 1) * g.nx());
+        let row = j * g.nx()..(j + 1) * g.nx();
         let (gx, gy) = (&self.gx[row.clone()], &self.gy[row.clone()]);
-        let [x0, y] = g.coords(0, j);
-        let mut x: Vec<f64> = (0..nx).map(|i| x0 + i as f64 * g.h()).collect();
-        let mut y = vec![y; nx];
-        // J F^-T Grad V = adj(F)^T Grad V, adj(F)^T = [[F22, -F21], [-F12, F11]]
-        let (mut qx, mut qy) = (gx.to_vec(), gy.to_vec());
-        if let Placement::Deformed {
-            deformation,
-            displacement,
-        } = placement
-        {
-            let f = |r, c| &deformation.component(r, c)[row.clone()];
-            let (f11, f12, f21, f22) = (f(0, 0), f(0, 1), f(1, 0), f(1, 1));
-            for i in 0..nx {
-                qx[i] = f22[i] * gx[i] - f21[i] * gy[i];
-                qy[i] = -f12[i] * gx[i] + f11[i] * gy[i];
+        let RowScratch { x, y, qx, qy } = scratch;
+        match placement {
+            Placement::Reference => {
+                node_positions(g.coords(0, j), g.h(), None, x, y);
+                qx.copy_from_slice(gx);
+                qy.copy_from_slice(gy);
             }
-            let u = &displacement[2 * row.start..2 * row.end];
-            for i in 0..nx {
-                x[i] += u[2 * i];
-                y[i] += u[2 * i + 1];
+            Placement::Deformed {
+                deformation,
+                displacement,
+            } => {
+                let u = &displacement[2 * row.start..2 * row.end];
+                node_positions(g.coords(0, j), g.h(), Some(u), x, y);
+                let f = |r, c| &deformation.component(r, c)[row.clone()];
+                adjugate_fluxes([f(0, 0), f(0, 1), f(1, 0), f(1, 1)], gx, gy, qx, qy);
             }
         }
-        self.apply_conductivity(row.start, placement, &mut qx, &mut qy);
+        self.apply_conductivity(row.start, placement, qx, qy);
         let area = g.cell_area();
         self.electrodes
             .iter()
-            .map(|&e| area * electrode_sum(&x, &y, &qx, &qy, e))
+            .map(|&e| area * electrode_sum(x, y, qx, qy, e))
             .collect()
     }
 
@@ -246,6 +245,56 @@ impl PseudoEcg {
         }
         self.rows = data.chunks(width).map(<[f64]>::to_vec).collect();
         Ok(())
+    }
+}
+
+/// The positions of a row's nodes, `x = X + u_X`, `y = Y + u_Y`, from the first node's
+/// reference position `origin`, the spacing `h` and the row's interleaved displacement
+/// `u` (`None`: the reference configuration).
+#[cardiomech_simd::dispatch(no_fma)]
+fn node_positions(origin: [f64; 2], h: f64, u: Option<&[f64]>, x: &mut [f64], y: &mut [f64]) {
+    let [x0, y0] = origin;
+    x.iter_mut()
+        .enumerate()
+        .for_each(|(i, x)| *x = x0 + i as f64 * h);
+    y.fill(y0);
+    if let Some(u) = u {
+        for ((x, y), u) in x.iter_mut().zip(y.iter_mut()).zip(u.chunks_exact(2)) {
+            *x += u[0];
+            *y += u[1];
+        }
+    }
+}
+
+/// `q = J F^-T Grad V = adj(F)^T Grad V` along a row, `adj(F)^T = [[F22, -F21], [-F12,
+/// F11]]`, from the row's `f = [F11, F12, F21, F22]` and `Grad V = (gx, gy)`.
+#[cardiomech_simd::dispatch(no_fma)]
+fn adjugate_fluxes(f: [&[f64]; 4], gx: &[f64], gy: &[f64], qx: &mut [f64], qy: &mut [f64]) {
+    let [f11, f12, f21, f22] = f;
+    for i in 0..qx.len() {
+        qx[i] = f22[i] * gx[i] - f21[i] * gy[i];
+        qy[i] = -f12[i] * gx[i] + f11[i] * gy[i];
+    }
+}
+
+/// One row's node positions `x`, `y` and fluxes `qx`, `qy` (the summands of
+/// [`PseudoEcg::row_sums`]), kept per parallel task so that no row allocates them.
+struct RowScratch {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    qx: Vec<f64>,
+    qy: Vec<f64>,
+}
+
+impl RowScratch {
+    fn new(nx: usize) -> Self {
+        let row = || vec![0.0; nx];
+        Self {
+            x: row(),
+            y: row(),
+            qx: row(),
+            qy: row(),
+        }
     }
 }
 
