@@ -8,13 +8,16 @@ configurations are interleaved round by round, so a drift of the machine's speed
 all of them together and the ratios within a round stay comparable. Before each run the
 script waits (up to 60 s) until the machine is idle and records the CPU time of other
 processes during the run (`foreign_cores`), as `../shared/peers/bench_all.py` does.
+A round of every configuration takes 15–30 s, over which this project's VMs can change
+speed by 1.5x; `--pairs N` adds N pairs of the numba peer and one configuration run back
+to back (seconds apart, the order alternating), whose ratios' median resists that drift.
 
 Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/README.md`):
 
     .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
         --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
         [--kernels auto divide division-free] [--pinned] [--quiet 0.95] [--processes] \\
-        [--ceiling] --out compare-out
+        [--ceiling] [--pairs 12] [--no-rigid] --out compare-out
 
 It prints a markdown report (the CPU from `/proc/cpuinfo`, the kernel each
 run used, rates and ratios per round, the issue's targets) and appends one JSON line per
@@ -162,6 +165,52 @@ def rigid_rounds(args, peers, log):
     return rows
 
 
+def adjacent_pairs(args, peers, log):
+    """With `--pairs N`: for every thread count and cardiomech configuration, N pairs of
+    runs of the numba peer and that configuration back to back (the order alternating
+    from pair to pair), so that each ratio is taken within seconds, before the VM's
+    speed drifts; returns the rows, one per pair."""
+    rows = []
+    for threads in args.threads:
+        for name, binary in args.cardiomech:
+            for precision in args.precisions:
+                for kernel in args.kernels:
+                    label = f"{name} {precision} {kernel}"
+                    out = os.path.join(args.out, "rigid_out")
+                    mine = peers.cardiomech(binary, threads, args.steps, precision, kernel, out)
+                    for k in range(1, args.pairs + 1):
+                        order = [("numba", peers.numba(threads, args.steps)), (label, mine)]
+                        rates = {}
+                        for who, (cmd, env) in order if k % 2 else order[::-1]:
+                            stdout, _, foreign, _ = measure(cmd, env)
+                            rec = json_line(stdout)
+                            rates[who] = (rate_of(rec), foreign, rec.get("kernel"))
+                        row = dict(kind="pair", label=label, threads=threads, pair=k,
+                                   numba=rates["numba"][0], rate=rates[label][0],
+                                   ratio=rates[label][0] / rates["numba"][0],
+                                   kernel=rates[label][2],
+                                   foreign_cores=max(rates["numba"][1], rates[label][1]))
+                        log(row)
+                        rows.append(row)
+    return rows
+
+
+def report_pairs(pairs):
+    print("## Adjacent pairs with the numba peer (`--pairs`)\n")
+    print("Each ratio is one cardiomech run over the numba run next to it (the order "
+          "alternating). Targets (issue 14): `f64` >= 1.3, `f32` >= 2 on 2 threads.\n")
+    print("| threads | configuration | kernel | pairs | ratio: median | quartiles | range | "
+          "numba's rate (range) |\n|---|---|---|---|---|---|---|---|")
+    for key in dict.fromkeys((r["threads"], r["label"]) for r in pairs):
+        mine = [r for r in pairs if (r["threads"], r["label"]) == key]
+        ratios = sorted(r["ratio"] for r in mine)
+        q = statistics.quantiles(ratios, n=4) if len(ratios) > 1 else ratios * 3
+        print(f"| {key[0]} | {key[1]} | {mine[0]['kernel'] or '–'} | {len(ratios)} | "
+              f"{statistics.median(ratios):.2f} | {q[0]:.2f}–{q[2]:.2f} | {span(ratios)} | "
+              f"{span([r['numba'] for r in mine], '{:.2e}')} |")
+    print()
+
+
 def pinned_pair(args, peers, steps):
     """Two one-thread `f64` runs of `steps` steps at once, pinned on CPUs 0 and 1: each
     vCPU's own rate (cell-updates/s)."""
@@ -292,11 +341,13 @@ def report_ceiling(ceiling, rigid):
         print()
 
 
-def report(args, cpu, rigid, pinned, procs, ceiling=None):
+def report(args, cpu, rigid, pinned, procs, ceiling=None, pairs=None):
     print(f"# cardiomech against the peers\n\nCPU: {cpu['model_name']} ({cpu['vendor']}, "
           f"family {cpu['family']}, model {cpu['model']}, {cpu['cpus']} CPUs, AVX-512F "
           f"{'yes' if cpu['avx512f'] else 'no'}); {args.n}², {args.steps} steps, "
-          f"{args.rounds} interleaved rounds; rates in cell-updates/s.\n")
+          + ("" if args.no_rigid else f"{args.rounds} interleaved rounds, ")
+          + (f"{args.pairs} adjacent pairs, " if args.pairs else "")
+          + "rates in cell-updates/s.\n")
     for threads in args.threads:
         rows = [r for r in rigid if r["threads"] == threads]
         if not rows:
@@ -326,6 +377,8 @@ def report(args, cpu, rigid, pinned, procs, ceiling=None):
                   f"({span(rates, '{:.2e}')}) | {vs('numba')} | {vs('C/OpenMP')} | "
                   f"{agree:.0e} | {max(r['foreign_cores'] for r in mine):.3f} |")
         print()
+    if pairs:
+        report_pairs(pairs)
     if ceiling:
         report_ceiling(ceiling, rigid)
     if pinned:
@@ -393,12 +446,17 @@ def main():
                    help="measure the divide/root unit's ceiling for each scheme (AVX-512F)")
     p.add_argument("--processes", action="store_true", help="time init and run processes")
     p.add_argument("--no-rigid", action="store_true", help="skip the rigid rounds")
+    p.add_argument("--pairs", type=int, default=0, metavar="N",
+                   help="also run N adjacent pairs of numba and each cardiomech "
+                        "configuration (alternating order) and report the ratios' median")
     p.add_argument("--out", default="compare-out")
     args = p.parse_args()
     if args.rounds < 1 or args.n < 4 or args.steps < 1 or min(args.threads) < 1:
         p.error("--rounds, --steps and --threads must be >= 1 and --n >= 4")
     if args.quiet is not None and not 0 < args.quiet <= 1:
         p.error(f"--quiet {args.quiet}: expected a balance in (0, 1]")
+    if args.pairs < 0:
+        p.error(f"--pairs {args.pairs}: expected >= 0")
     if args.quiet_tries < 1:
         p.error(f"--quiet-tries {args.quiet_tries}: expected >= 1")
     specs = args.cardiomech or [f"new={os.path.join(here, '..', 'target', 'release', 'cardiomech')}"]
@@ -423,10 +481,11 @@ def main():
 
     peers = Peers(os.path.abspath(args.peers), args.out, args.n)
     rigid = [] if args.no_rigid else rigid_rounds(args, peers, log)
+    pairs = adjacent_pairs(args, peers, log) if args.pairs else []
     pinned = pinned_pairs(args, peers, log) if args.pinned else []
     ceiling = divider_ceiling(args, cpu, log) if args.ceiling else None
     procs = processes(args, peers, log) if args.processes else []
-    report(args, cpu, rigid, pinned, procs, ceiling)
+    report(args, cpu, rigid, pinned, procs, ceiling, pairs)
 
 
 if __name__ == "__main__":
