@@ -21,7 +21,9 @@
 //! that the CPU executes them.
 
 use super::Rows;
-use crate::real::{Real, RealSliceMut, RealSlices};
+use crate::real::Real;
+#[cfg(target_arch = "x86_64")]
+use crate::real::{RealSliceMut, RealSlices};
 
 /// Whether this CPU runs the rows of this module (AVX-512F).
 fn available() -> bool {
