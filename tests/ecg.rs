@@ -151,3 +151,39 @@ fn electrodes_on_or_below_the_sheet_are_refused() {
         assert!(err.contains("electrodes"), "{err}");
     }
 }
+
+#[test]
+fn the_ecg_has_the_same_bits_on_any_thread_count_and_after_another_placement() {
+    // rows reuse the scratch of their parallel task: a value left from another row or
+    // another placement would show as a thread-count dependence or a changed sample
+    let grid = Grid::try_new(72, 40, 1.0, [-36.0, -20.0]).unwrap();
+    let v = grid.sample(|x, y| (-((x - 3.0).powi(2) + (y + 5.0).powi(2)) / 60.0).exp());
+    let displacement: Vec<f64> = (0..grid.len())
+        .flat_map(|k| {
+            let (i, j) = grid.ij(k);
+            [0.3 * (0.4 * i as f64).sin(), 0.2 * (0.3 * j as f64).cos()]
+        })
+        .collect();
+    let shear = common::uniform_deformation(grid, [1.0, 0.1, 0.0, 1.05]);
+    let deformed = Placement::Deformed {
+        deformation: &shear,
+        displacement: &displacement,
+    };
+    let electrodes = vec![[0.0, 0.0, 8.0], [20.0, -10.0, 4.0]];
+    let samples = |threads| {
+        common::in_pool(threads, || {
+            let mut e = ecg(grid, electrodes.clone());
+            let moved = e.potentials(&v, deformed).unwrap();
+            (moved, e.potentials(&v, Placement::Reference).unwrap())
+        })
+    };
+    let fresh = ecg(grid, electrodes.clone())
+        .potentials(&v, Placement::Reference)
+        .unwrap();
+    let one = samples(1);
+    assert_eq!(one.1, fresh, "a reference sample after a deformed one");
+    assert_ne!(one.0, one.1, "the deformed sample must differ");
+    for threads in [2, 3] {
+        assert_eq!(samples(threads), one, "{threads} threads");
+    }
+}
