@@ -494,13 +494,26 @@ impl FineDisplacement {
     /// # Errors
     /// Fields that do not fit the grids.
     pub(super) fn prolong(&mut self, coarse: &[f64], fine: &mut [f64]) -> Result<()> {
+        crate::error::ensure_counts([
+            (
+                "mechanics displacement",
+                2 * self.transfer.coarse().len(),
+                coarse.len(),
+            ),
+            (
+                "prolonged displacement",
+                2 * self.transfer.fine().len(),
+                fine.len(),
+            ),
+        ])?;
         for c in 0..2 {
             self.component.clear();
-            self.component.extend(coarse.iter().skip(c).step_by(2));
+            self.component
+                .extend(coarse.chunks_exact(2).map(|node| node[c]));
             self.transfer
                 .prolong(&self.component, &mut self.component_fine)?;
-            for (dst, &src) in fine.iter_mut().skip(c).step_by(2).zip(&self.component_fine) {
-                *dst = src;
+            for (node, &src) in fine.chunks_exact_mut(2).zip(&self.component_fine) {
+                node[c] = src;
             }
         }
         Ok(())
