@@ -269,7 +269,10 @@ def processes(args, peers, log):
         numba_s = json_line(stdout)["seconds"]
         row = dict(kind="processes", round=r, threads=threads, numba_steps_s=numba_s,
                    foreign_numba=foreign)
-        for name, binary in args.cardiomech:
+        # the binaries in alternating order, so that a drift of the VM within a round
+        # does not always fall on the same one
+        order = args.cardiomech if r % 2 else args.cardiomech[::-1]
+        for name, binary in order:
             init_dir = os.path.join(args.out, f"init_{name}")
             _, init_wall, f_init, _ = measure([binary, "init", "--out", init_dir])
             run_dir = os.path.join(args.out, f"run_{name}")
