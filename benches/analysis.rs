@@ -11,6 +11,7 @@ use std::hint::black_box;
 use cardiomech::analysis::{Correlation, Correlator};
 use cardiomech::conduction::{Conductivity, FibreField};
 use cardiomech::measure::{Placement, PseudoEcg};
+use cardiomech::study::Output;
 use cardiomech::transfer::Deformation;
 use cardiomech::Grid;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -41,13 +42,14 @@ fn correlation(c: &mut Criterion) {
     }
 }
 
-/// `phi` at `[output]`'s default electrodes for the test frame on a sheet moved by
-/// `u = (2.5, -1.25)` (`F = I`): the deformed path of every sample of a coupled run.
+/// `phi` at `[output]`'s default electrodes (the paper's conductivity) for the test
+/// frame on a sheet moved by `u = (2.5, -1.25)` (`F = I`): the deformed path of every
+/// sample of a coupled run.
 fn pseudo_ecg(c: &mut Criterion) {
     let grid = Grid::paper_electrical();
     let (_, frame) = test_pair(&grid);
-    let electrodes = vec![[0.0, 0.0, 20.0], [50.0, 50.0, 20.0]];
-    let conductivity = Conductivity::Fixed { dxx: 2.0, dyy: 1.0 };
+    let electrodes = Output::default().electrodes;
+    let conductivity = Conductivity::default();
     let mut ecg = PseudoEcg::try_new(grid, electrodes, conductivity, FibreField::paper()).unwrap();
     let identity = Deformation::identity(grid);
     let displacement: Vec<f64> = (0..grid.len()).flat_map(|_| [2.5, -1.25]).collect();
