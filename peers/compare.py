@@ -138,6 +138,17 @@ def rate_of(record, cells_times_steps=None):
             or (cells_times_steps or CELLS_TIMES_STEPS) / record["seconds"])
 
 
+def cardiomech_configs(args, peers, threads):
+    """Every cardiomech configuration (binary x precision x kernel) as a `rigid` run on
+    `threads` threads: (label, command, environment)."""
+    out = os.path.join(args.out, "rigid_out")
+    return [(f"{name} {precision} {kernel}",
+             *peers.cardiomech(binary, threads, args.steps, precision, kernel, out))
+            for name, binary in args.cardiomech
+            for precision in args.precisions
+            for kernel in args.kernels]
+
+
 def rigid_rounds(args, peers, log):
     """Interleaved rounds of the peers and every cardiomech configuration."""
     rows = []
@@ -146,13 +157,7 @@ def rigid_rounds(args, peers, log):
             quiet = wait_quiet(args, peers, log) if threads > 1 else None
             configs = [("numba", *peers.numba(threads, args.steps)),
                        ("C/OpenMP", *peers.c(threads, args.steps))]
-            for name, binary in args.cardiomech:
-                for precision in args.precisions:
-                    for kernel in args.kernels:
-                        out = os.path.join(args.out, "rigid_out")
-                        label = f"{name} {precision} {kernel}"
-                        configs.append((label, *peers.cardiomech(binary, threads, args.steps,
-                                                                 precision, kernel, out)))
+            configs += cardiomech_configs(args, peers, threads)
             for label, cmd, env in configs:
                 stdout, wall, foreign, waited = measure(cmd, env)
                 rec = json_line(stdout)
@@ -172,26 +177,21 @@ def adjacent_pairs(args, peers, log):
     speed drifts; returns the rows, one per pair."""
     rows = []
     for threads in args.threads:
-        for name, binary in args.cardiomech:
-            for precision in args.precisions:
-                for kernel in args.kernels:
-                    label = f"{name} {precision} {kernel}"
-                    out = os.path.join(args.out, "rigid_out")
-                    mine = peers.cardiomech(binary, threads, args.steps, precision, kernel, out)
-                    for k in range(1, args.pairs + 1):
-                        order = [("numba", peers.numba(threads, args.steps)), (label, mine)]
-                        rates = {}
-                        for who, (cmd, env) in order if k % 2 else order[::-1]:
-                            stdout, _, foreign, _ = measure(cmd, env)
-                            rec = json_line(stdout)
-                            rates[who] = (rate_of(rec), foreign, rec.get("kernel"))
-                        row = dict(kind="pair", label=label, threads=threads, pair=k,
-                                   numba=rates["numba"][0], rate=rates[label][0],
-                                   ratio=rates[label][0] / rates["numba"][0],
-                                   kernel=rates[label][2],
-                                   foreign_cores=max(rates["numba"][1], rates[label][1]))
-                        log(row)
-                        rows.append(row)
+        numba = ("numba", *peers.numba(threads, args.steps))
+        for mine in cardiomech_configs(args, peers, threads):
+            label = mine[0]
+            for k in range(1, args.pairs + 1):
+                rates = {}
+                for who, cmd, env in [numba, mine] if k % 2 else [mine, numba]:
+                    stdout, _, foreign, _ = measure(cmd, env)
+                    rec = json_line(stdout)
+                    rates[who] = (rate_of(rec), foreign, rec.get("kernel"))
+                row = dict(kind="pair", label=label, threads=threads, pair=k,
+                           numba=rates["numba"][0], rate=rates[label][0],
+                           ratio=rates[label][0] / rates["numba"][0], kernel=rates[label][2],
+                           foreign_cores=max(rates["numba"][1], rates[label][1]))
+                log(row)
+                rows.append(row)
     return rows
 
 
