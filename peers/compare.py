@@ -10,14 +10,16 @@ script waits (up to 60 s) until the machine is idle and records the CPU time of 
 processes during the run (`foreign_cores`), as `../shared/peers/bench_all.py` does.
 A round of every configuration takes 15–30 s, over which this project's VMs can change
 speed by 1.5x; `--pairs N` adds N pairs of the numba peer and one configuration run back
-to back (seconds apart, the order alternating), whose ratios' median resists that drift.
+to back (seconds apart, the order alternating), whose ratios' median resists that drift;
+`--scaling N` likewise N pairs of a one-thread run and a run on all CPUs of each program
+(the two-thread speed-up, cardiomech's beside the numba peer's).
 
 Run it with the Python that has numba (`.venv-peers`, see `../shared/peers/README.md`):
 
     .venv-peers/bin/python peers/compare.py --rounds 3 --threads 1 2 \\
         --cardiomech new=target/release/cardiomech [--cardiomech old=/path/to/old] \\
         [--kernels auto divide division-free] [--pinned] [--quiet 0.95] [--processes] \\
-        [--ceiling] [--pairs 12] [--no-rigid] --out compare-out
+        [--ceiling] [--pairs 12] [--scaling 12] [--no-rigid] --out compare-out
 
 It prints a markdown report (the CPU from `/proc/cpuinfo`, the kernel each
 run used, rates and ratios per round, the issue's targets) and appends one JSON line per
@@ -195,6 +197,48 @@ def adjacent_pairs(args, peers, log):
     return rows
 
 
+def scaling_pairs(args, peers, log):
+    """With `--scaling N`: for the numba peer and every cardiomech configuration, N pairs
+    of a one-thread run and a run on all the machine's CPUs back to back (the order
+    alternating), so that each speed-up is taken within seconds; returns one row per
+    pair."""
+    rows, many = [], os.cpu_count()
+    programs = [("numba", lambda t: peers.numba(t, args.steps))]
+    programs += [(label, lambda t, i=i: cardiomech_configs(args, peers, t)[i][1:])
+                 for i, (label, _, _) in enumerate(cardiomech_configs(args, peers, 1))]
+    for label, command in programs:
+        for k in range(1, args.scaling + 1):
+            rates, foreign, kernel = {}, 0.0, None
+            for threads in (1, many) if k % 2 else (many, 1):
+                stdout, _, f, _ = measure(*command(threads))
+                rec = json_line(stdout)
+                rates[threads], foreign, kernel = rate_of(rec), max(foreign, f), rec.get("kernel")
+            row = dict(kind="scaling", label=label, threads=many, pair=k, one=rates[1],
+                       rate=rates[many], speedup=rates[many] / rates[1], kernel=kernel,
+                       foreign_cores=foreign)
+            log(row)
+            rows.append(row)
+    return rows
+
+
+def report_scaling(rows):
+    print(f"## Speed-up on {rows[0]['threads']} threads over one (`--scaling`)\n")
+    print("Each speed-up is one run on all CPUs over the one-thread run next to it (the "
+          "order alternating). Target (issue 14): >= 1.8 on 2 threads for the rigid "
+          "stepping at 200² on a quiet machine (the peers manage 1.85x); the numba peer's "
+          "is from the same sitting.\n")
+    print("| program | kernel | pairs | speed-up: median | quartiles | range | one thread "
+          "(range) |\n|---|---|---|---|---|---|---|")
+    for label in dict.fromkeys(r["label"] for r in rows):
+        mine = [r for r in rows if r["label"] == label]
+        ups = sorted(r["speedup"] for r in mine)
+        q = statistics.quantiles(ups, n=4) if len(ups) > 1 else ups * 3
+        print(f"| {label} | {mine[0]['kernel'] or '–'} | {len(ups)} | "
+              f"{statistics.median(ups):.2f} | {q[0]:.2f}–{q[2]:.2f} | {span(ups)} | "
+              f"{span([r['one'] for r in mine], '{:.2e}')} |")
+    print()
+
+
 def report_pairs(pairs):
     print("## Adjacent pairs with the numba peer (`--pairs`)\n")
     print("Each ratio is one cardiomech run over the numba run next to it (the order "
@@ -322,10 +366,13 @@ def report_ceiling(ceiling, rigid):
     """The ceilings, and each one-thread configuration's share of its own ceiling."""
     peers = ceiling["peers_3div_1sqrt_cells_per_s"]
     divide = ceiling["divide_kernel_2div_1sqrt_cells_per_s"]
+    divide32 = ceiling["divide_kernel_f32_2div_1sqrt_cells_per_s"]
     print("## The divider's ceiling (one thread, `peers/c/divider_ceiling.c`)\n")
     print(f"3 divides + 1 root per cell (the peers): {peers:.3e} cells/s; 2 divides + 1 root "
           f"(the `divide` kernel): {divide:.3e}; ratio **{divide / peers:.3f}**, what the "
-          "`divide` kernel can gain over the peers when both are bound by this unit.\n")
+          "`divide` kernel can gain over the peers when both are bound by this unit. "
+          f"In `f32` (16 lanes): {divide32:.3e}, {divide32 / peers:.2f}x the peers' `f64` "
+          "ceiling.\n")
     shares = {}
     for r in rigid:
         if r["threads"] != 1:
@@ -334,6 +381,8 @@ def report_ceiling(ceiling, rigid):
             own = peers
         elif r["kernel"] == "divide" and " f64 " in f" {r['label']} ":
             own = divide
+        elif r["kernel"] == "divide" and " f32 " in f" {r['label']} ":
+            own = divide32
         else:
             continue
         shares.setdefault(r["label"], []).append(r["rate"] / own)
@@ -344,12 +393,13 @@ def report_ceiling(ceiling, rigid):
         print()
 
 
-def report(args, cpu, rigid, pinned, procs, ceiling=None, pairs=None):
+def report(args, cpu, rigid, pinned, procs, ceiling=None, pairs=None, scaling=None):
     print(f"# cardiomech against the peers\n\nCPU: {cpu['model_name']} ({cpu['vendor']}, "
           f"family {cpu['family']}, model {cpu['model']}, {cpu['cpus']} CPUs, AVX-512F "
           f"{'yes' if cpu['avx512f'] else 'no'}); {args.n}², {args.steps} steps, "
           + ("" if args.no_rigid else f"{args.rounds} interleaved rounds, ")
           + (f"{args.pairs} adjacent pairs, " if args.pairs else "")
+          + (f"{args.scaling} scaling pairs, " if args.scaling else "")
           + "rates in cell-updates/s.\n")
     for threads in args.threads:
         rows = [r for r in rigid if r["threads"] == threads]
@@ -382,6 +432,8 @@ def report(args, cpu, rigid, pinned, procs, ceiling=None, pairs=None):
         print()
     if pairs:
         report_pairs(pairs)
+    if scaling:
+        report_scaling(scaling)
     if ceiling:
         report_ceiling(ceiling, rigid)
     if pinned:
@@ -452,6 +504,10 @@ def main():
     p.add_argument("--pairs", type=int, default=0, metavar="N",
                    help="also run N adjacent pairs of numba and each cardiomech "
                         "configuration (alternating order) and report the ratios' median")
+    p.add_argument("--scaling", type=int, default=0, metavar="N",
+                   help="also run N adjacent pairs of a one-thread run and a run on all "
+                        "CPUs of numba and of each cardiomech configuration (alternating "
+                        "order) and report the speed-ups' median")
     p.add_argument("--out", default="compare-out")
     args = p.parse_args()
     if args.rounds < 1 or args.n < 4 or args.steps < 1 or min(args.threads) < 1:
@@ -460,6 +516,10 @@ def main():
         p.error(f"--quiet {args.quiet}: expected a balance in (0, 1]")
     if args.pairs < 0:
         p.error(f"--pairs {args.pairs}: expected >= 0")
+    if args.scaling < 0:
+        p.error(f"--scaling {args.scaling}: expected >= 0")
+    if args.scaling and os.cpu_count() < 2:
+        p.error("--scaling: this machine has one CPU")
     if args.quiet_tries < 1:
         p.error(f"--quiet-tries {args.quiet_tries}: expected >= 1")
     specs = args.cardiomech or [f"new={os.path.join(here, '..', 'target', 'release', 'cardiomech')}"]
@@ -485,10 +545,11 @@ def main():
     peers = Peers(os.path.abspath(args.peers), args.out, args.n)
     rigid = [] if args.no_rigid else rigid_rounds(args, peers, log)
     pairs = adjacent_pairs(args, peers, log) if args.pairs else []
+    scaling = scaling_pairs(args, peers, log) if args.scaling else []
     pinned = pinned_pairs(args, peers, log) if args.pinned else []
     ceiling = divider_ceiling(args, cpu, log) if args.ceiling else None
     procs = processes(args, peers, log) if args.processes else []
-    report(args, cpu, rigid, pinned, procs, ceiling, pairs)
+    report(args, cpu, rigid, pinned, procs, ceiling, pairs, scaling)
 
 
 if __name__ == "__main__":
