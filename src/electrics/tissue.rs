@@ -11,13 +11,15 @@
 //! The grid is cut into bands of whole rows, [`BANDS_PER_THREAD`] per thread of the
 //! current rayon pool and each of at least [`MIN_BAND_CELLS`] cells. A call to
 //! [`TissueStepper::run`] (or [`TissueStepper::step_with`], a run of one step) is one
-//! parallel region: each thread keeps its bands for all the steps of the call, and the
-//! threads meet at a spinning barrier between steps instead of forking and joining at
-//! every step (the private `bands` module). The stepper takes the rows of a band a few
+//! parallel region: each thread keeps its bands for all the steps of the call, and a
+//! band computes its next step as soon as its two neighbours have published the rows it
+//! reads (and it is at most one step ahead of the slowest band: three potential
+//! buffers), with no step barrier and no fork and join at every step (the private
+//! `bands` module). The stepper takes the rows of a band a few
 //! at a time (about 800 cells; one row of a wide grid): for each row it writes `L v`
 //! into the band's scratch and adds the source, then it calls the model's batched
-//! kernel once on those rows, which reads the old `v` and writes the new `v` into a
-//! second buffer and the states in place (the rows of a band are contiguous; a call
+//! kernel once on those rows, which reads the old `v` and writes the new `v` into the
+//! next buffer and the states in place (the rows of a band are contiguous; a call
 //! of 800 cells pays the kernel's set-up a quarter as often as one per 200-cell row).
 //! Where the operator is the 5-point stencil ([`DiffusionOperator::five_point`], the
 //! rigid tissue), the terms of a call's rows are written during the previous call,
@@ -55,7 +57,7 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::bands::{
-    rows_per_band, BandRows, BandStep, Offender, OldBand, Outcome, Region, RegionBuffers,
+    rows_per_band, BandRows, BandStep, Offender, OldBand, Outcome, Region, RegionBuffers, BUFFERS,
 };
 
 use crate::error::{ensure_counts, ensure_finite, ensure_positive, Error, Result};
@@ -356,7 +358,8 @@ pub struct TissueStepper<M, D, T: Real = f64> {
     scheme: Scheme,
     dt: f64,
     min_band_rows: usize,
-    v_next: Vec<T>,
+    /// The region's other potential buffers.
+    spare: [Vec<T>; BUFFERS - 1],
     /// Scratch, halo and edge rows of a parallel region, for the most bands possible.
     region_rows: Vec<T>,
 }
@@ -380,7 +383,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             scheme,
             dt,
             min_band_rows,
-            v_next: vec![T::zero(); grid.len()],
+            spare: std::array::from_fn(|_| vec![T::zero(); grid.len()]),
             region_rows: vec![T::zero(); n_bands * rows_per_band(grid.nx()) * grid.nx()],
         })
     }
@@ -456,7 +459,9 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
     ///
     /// # Errors
     /// As [`TissueStepper::step_with`]; the run stops at the first error, with `state`
-    /// holding the last valid step.
+    /// holding the potential and the time of the last valid step (its ionic states are
+    /// those of a later step: they are updated in place, and some bands may have run a
+    /// step or two further before the error was seen).
     pub fn run<S: Source<T> + ?Sized>(
         &mut self,
         state: &mut TissueState<T>,
@@ -480,21 +485,21 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             nx: self.grid().nx(),
             ns: self.model.n_states(),
         };
+        let mut fields =
+            std::iter::once(&mut state.v[..]).chain(self.spare.iter_mut().map(|b| &mut b[..]));
         let buffers = RegionBuffers {
-            v: &mut state.v,
-            v_next: &mut self.v_next,
+            v: std::array::from_fn(|_| fields.next().expect("BUFFERS potential buffers")),
             states: &mut state.states,
             rows: &mut self.region_rows,
         };
         let region = Region::new(&kernel, kernel.nx, band_rows, kernel.ns, n, buffers);
-        let (valid, offender) = match region.run(rayon::current_num_threads()) {
+        let (outcome, last) = region.run(rayon::current_num_threads());
+        let (valid, offender) = match outcome {
             Outcome::Completed => (n, None),
             Outcome::BlownUp { step, offender } => (step, Some(offender)),
         };
-        // step k writes the buffer that was not the old one: after an odd number of
-        // valid steps, the last valid potential is in `v_next`
-        if valid % 2 == 1 {
-            std::mem::swap(&mut state.v, &mut self.v_next);
+        if last > 0 {
+            std::mem::swap(&mut state.v, &mut self.spare[last - 1]);
         }
         state.t = t0 + valid as f64 * dt;
         match offender {
