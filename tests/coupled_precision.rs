@@ -172,23 +172,23 @@ fn the_precision_key_selects_f32_and_is_left_out_when_f64() {
     assert!(dc > 0.0 && dc < 1e-3, "{dc:e}");
 }
 
-/// The coupled run (both precisions) on a tissue that 1 and 2 threads cut into different
+/// The coupled run (both precisions) on a tissue that 2 and 3 threads cut into different
 /// bands: bitwise the same state.
 #[test]
 fn coupled_runs_on_several_bands_do_not_depend_on_threads() {
     let mut config = common::multi_band_config();
     config.set_beta(0.25).unwrap();
     config.set_gs(0.3);
-    let [one, two] = common::band_layouts(&config);
-    assert_ne!(one, two, "1 and 2 threads split the rows differently");
-    assert!(one.1 > 1 && two.1 > 1, "several bands: {one:?} {two:?}");
+    let [two, three] = common::band_layouts(&config);
+    assert_ne!(two, three, "2 and 3 threads split the rows differently");
+    assert!(two.1 > 1 && three.1 > 1, "several bands: {two:?} {three:?}");
     let init = cardiomech::study::prerun_state(&config).unwrap();
     for single in [false, true] {
         let run = |threads| match single {
             false => run_of::<f64>(&config, &init, 4, threads),
             true => run_of::<f32>(&config, &init, 4, threads),
         };
-        let (a, b) = (run(1), run(2));
+        let (a, b) = (run(2), run(3));
         assert_eq!(bits(a.tissue.v()), bits(b.tissue.v()), "f32 {single}");
         assert_eq!(
             bits(a.tissue.states()),

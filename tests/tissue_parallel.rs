@@ -35,9 +35,13 @@ impl Source for Varying {
     }
 }
 
+/// A stepper with 4 bands per thread (the default is 1), so that every participant has
+/// several bands and takes over another's.
 fn stepper(grid: Grid) -> TissueStepper<AlievPanfilov, ConstantDiagonal> {
     let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
-    TissueStepper::try_new(AlievPanfilov::default(), d, Scheme::SemiImplicit, DT).unwrap()
+    TissueStepper::try_new(AlievPanfilov::default(), d, Scheme::SemiImplicit, DT)
+        .and_then(|s| s.with_bands_per_thread(4))
+        .unwrap()
 }
 
 fn start(grid: &Grid) -> TissueState {
@@ -106,8 +110,41 @@ fn serial_reference_of(
 }
 
 #[test]
+fn the_default_band_layout_gives_the_serial_loop_bit_for_bit_and_zero_bands_are_refused() {
+    // one band per thread by default: 200 x 120 is one band of 120 rows on 1 thread, two
+    // of 60 on 2, three of 40 on 3
+    let (nx, ny) = (200, 120);
+    let grid = Grid::try_new(nx, ny, 1.0, [-100.0, -60.0]).unwrap();
+    let default = || {
+        let d = ConstantDiagonal::try_new(grid, 2.0, 1.0).unwrap();
+        TissueStepper::try_new(AlievPanfilov::default(), d, Scheme::SemiImplicit, DT).unwrap()
+    };
+    let source = Varying { nx, omega: 0.3 };
+    let s0 = start(&grid);
+    let reference = serial_reference(&grid, &s0, 37, &source);
+    for (threads, layout) in [(1, (120, 1)), (2, (60, 2)), (3, (40, 3))] {
+        let (got, state) = in_pool(threads, || {
+            let mut s = s0.clone();
+            let mut stepper = default();
+            let got = stepper.band_layout();
+            stepper.run(&mut s, 37, &source).unwrap();
+            (got, s)
+        });
+        assert_eq!(got, layout, "{threads} threads");
+        assert!(state == reference, "{threads} threads");
+    }
+    match default().with_bands_per_thread(0) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "bands_per_thread"),
+        other => panic!(
+            "expected an error, got {:?}",
+            other.map(|s| s.band_layout())
+        ),
+    }
+}
+
+#[test]
 fn any_thread_count_and_band_layout_gives_the_serial_loop_bit_for_bit() {
-    // bands of at least MIN_BAND_CELLS = 4096 cells, BANDS_PER_THREAD = 4 per thread:
+    // bands of at least MIN_BAND_CELLS = 4096 cells, 4 per thread (`stepper`):
     // 512 x 64 makes 4 bands of 16 rows on 1 thread and 8 of 8 rows on 2, 3 (uneven
     // shares) and 4 threads; 64 x 40 is one band, its own neighbour; 200 x 120 makes 4
     // bands of 30 rows on 1 thread and 6 of 21 (the last 15) on 2 to 4. The stepper

@@ -69,9 +69,14 @@ use crate::real::Real;
 /// Fewest cells per band (see the module docs).
 pub const MIN_BAND_CELLS: usize = 4096;
 
-/// Bands per rayon thread (see the module docs): more than one, so that a thread done
-/// early with its own share takes over the last bands of a slower one.
-pub const BANDS_PER_THREAD: usize = 4;
+/// Bands per rayon thread by default (see the module docs and
+/// [`TissueStepper::with_bands_per_thread`]). One: without a step barrier a band may run
+/// a step ahead of the slowest, which evens out the vCPUs' drifts that several bands per
+/// thread (taken over by a thread done early) used to, and each band costs fixed work
+/// per step (its halos and edges, its first kernel call's terms). On AMD EPYC Zen 5,
+/// `rigid` 200² against 4 per thread: +4 % (`f64`) and +8 % (`f32`) on two threads,
+/// +9 % (`f64`) on one (`docs/electrics.md` §10, session 25).
+pub const BANDS_PER_THREAD: usize = 1;
 
 /// A per-cell term added to `dv/dt`, evaluated row by row at the start of a step, on
 /// fields of `T` (`f64` by default).
@@ -358,6 +363,7 @@ pub struct TissueStepper<M, D, T: Real = f64> {
     scheme: Scheme,
     dt: f64,
     min_band_rows: usize,
+    bands_per_thread: usize,
     /// The region's other potential buffers.
     spare: [Vec<T>; BUFFERS - 1],
     /// Scratch, halo and edge rows of a parallel region, for the most bands possible.
@@ -383,9 +389,29 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
             scheme,
             dt,
             min_band_rows,
+            bands_per_thread: BANDS_PER_THREAD,
             spare: std::array::from_fn(|_| vec![T::zero(); grid.len()]),
             region_rows: vec![T::zero(); n_bands * rows_per_band(grid.nx()) * grid.nx()],
         })
+    }
+
+    /// The same stepper cutting the grid into `bands` bands per thread of the current
+    /// rayon pool (default [`BANDS_PER_THREAD`]; bands still have at least
+    /// [`MIN_BAND_CELLS`] cells). A speed setting only: the band layout never changes
+    /// the result (see the module docs).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if `bands` is 0.
+    pub fn with_bands_per_thread(mut self, bands: usize) -> Result<Self> {
+        if bands == 0 {
+            return Err(Error::InvalidParameter {
+                name: "bands_per_thread",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        self.bands_per_thread = bands;
+        Ok(self)
     }
 
     /// The grid.
@@ -544,12 +570,13 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
         (rows, self.grid().ny().div_ceil(rows))
     }
 
-    /// Rows per band: the rows shared out over [`BANDS_PER_THREAD`] bands per thread of
-    /// the current rayon pool, but at least [`MIN_BAND_CELLS`] cells. The band layout
-    /// does not change the result (see the module docs).
+    /// Rows per band: the rows shared out over the bands per thread
+    /// ([`TissueStepper::with_bands_per_thread`]) of the current rayon pool, but at
+    /// least [`MIN_BAND_CELLS`] cells. The band layout does not change the result (see
+    /// the module docs).
     fn band_rows(&self) -> usize {
         let ny = self.grid().ny();
-        let bands = rayon::current_num_threads() * BANDS_PER_THREAD;
+        let bands = rayon::current_num_threads() * self.bands_per_thread;
         ny.div_ceil(bands).max(self.min_band_rows)
     }
 

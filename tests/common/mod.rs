@@ -34,8 +34,8 @@ pub fn small_config() -> Config {
 }
 
 /// [`small_config`] on a 64 x 512 tissue (same spacing and protocol): at least
-/// `MIN_BAND_CELLS` per band, 4 bands on one thread and 8 on two, for the tests that
-/// compare thread counts (check with [`band_layouts`]).
+/// `MIN_BAND_CELLS` per band, 2 bands on two threads and 3 on three (one per thread), for
+/// the tests that compare thread counts (check with [`band_layouts`]).
 #[allow(dead_code)] // not every test crate that includes this module uses it
 pub fn multi_band_config() -> Config {
     let mut config = small_config();
@@ -43,11 +43,11 @@ pub fn multi_band_config() -> Config {
     config
 }
 
-/// The band layouts of the pre-run's stepper of `config` in pools of 1 and 2 threads
+/// The band layouts of the pre-run's stepper of `config` in pools of 2 and 3 threads
 /// (the coupled electrics cut the grid the same way).
 #[allow(dead_code)]
 pub fn band_layouts(config: &Config) -> [(usize, usize); 2] {
-    [1, 2].map(|threads| {
+    [2, 3].map(|threads| {
         in_pool(threads, || {
             config
                 .tissue
