@@ -118,7 +118,7 @@ fn bad_model_flags_are_refused_in_one_line_naming_them() {
     npy::write(dir.join("small.npy"), &[2, 2], &[1.0; 4]).unwrap();
     let v0 = path(&dir, "v0.npy");
     let small = format!("v_gate={}", path(&dir, "small.npy"));
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["--model", "fenton-karma", "--w0", &v0], "--w0"),
         (
             &["--model", "fenton-karma", "--state", "h=x.npy"],
@@ -134,6 +134,17 @@ fn bad_model_flags_are_refused_in_one_line_naming_them() {
             "--preset br",
         ),
         (&[], "--w0 is required"),
+        (
+            &[
+                "--model",
+                "fenton-karma",
+                "--scheme",
+                "rush-larsen",
+                "--bands-per-thread",
+                "0",
+            ],
+            "--bands-per-thread",
+        ),
     ];
     for (flags, expected) in cases {
         let mut args = vec!["--v0", &v0, "--steps", "1", "--out"];
@@ -146,4 +157,48 @@ fn bad_model_flags_are_refused_in_one_line_naming_them() {
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
         assert_eq!(stderr.trim_end().lines().count(), 1, "{flags:?}: {stderr}");
     }
+}
+
+#[test]
+fn bands_per_thread_changes_the_band_count_and_no_bit() {
+    // 64 x 256: bands of at least 4096 cells (64 rows), so 2 threads make 2 bands by
+    // default and 4 with two per thread
+    let dir = common::fresh_dir("rigid_models", "bands");
+    let (nx, ny) = (64, 256);
+    let v: Vec<f64> = (0..nx * ny)
+        .map(|c| {
+            if c % nx < 10 && c / nx < 100 {
+                0.9
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let w: Vec<f64> = (0..nx * ny).map(|c| 0.1 * ((c / nx) % 3) as f64).collect();
+    npy::write(dir.join("v0.npy"), &[ny, nx], &v).unwrap();
+    npy::write(dir.join("w0.npy"), &[ny, nx], &w).unwrap();
+    let (v0, w0) = (path(&dir, "v0.npy"), path(&dir, "w0.npy"));
+    let run = |name: &str, extra: &[&str]| {
+        let out_dir = path(&dir, name);
+        let mut args = vec!["--v0", &v0, "--w0", &w0, "--steps", "57", "--threads", "2"];
+        args.extend_from_slice(&["--out", &out_dir]);
+        args.extend_from_slice(extra);
+        let out = rigid(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let fields =
+            ["v.npy", "w.npy"].map(|f| std::fs::read(Path::new(&out_dir).join(f)).unwrap());
+        (stdout, fields)
+    };
+    let (default, default_fields) = run("default", &[]);
+    let (two, two_fields) = run("two", &["--bands-per-thread", "2"]);
+    assert!(default.contains("\"bands\": 2,"), "{default}");
+    assert!(two.contains("\"bands\": 4,"), "{two}");
+    assert!(default_fields == two_fields, "the same bits");
+    let v_end = npy::read(Path::new(&path(&dir, "two")).join("v.npy")).unwrap();
+    assert_ne!(v_end.data, v, "the run changed the field");
 }

@@ -64,6 +64,11 @@ pub struct Args {
     /// Worker threads (default: rayon's choice, all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Bands of rows per thread of the parallel region (default 1,
+    /// `electrics::BANDS_PER_THREAD`; bands keep at least 4096 cells): a speed setting
+    /// only, it changes no bit of the result.
+    #[arg(long)]
+    pub bands_per_thread: Option<usize>,
     /// Inputs (and outputs) use the peers' layout `field[i, j]`, i along X (axis 0).
     #[arg(long)]
     pub peer_layout: bool,
@@ -136,6 +141,8 @@ struct Timed {
     states: Vec<(&'static str, Vec<f64>)>,
     seconds: f64,
     threads: usize,
+    /// Bands of the parallel region.
+    bands: usize,
 }
 
 /// Runs `args.steps` steps of the visited model in its precision from `v0` and the
@@ -165,10 +172,21 @@ impl IonicVisitor for TimedRun<'_> {
         if let Some(threads) = args.threads {
             host::ensure_threads("--threads", threads)?;
         }
+        if let Some(bands) = args.bands_per_thread {
+            stepper =
+                stepper
+                    .with_bands_per_thread(bands)
+                    .map_err(|_| Error::InvalidParameter {
+                        name: "--bands-per-thread",
+                        value: bands as f64,
+                        reason: "must be at least 1",
+                    })?;
+        }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(args.threads.unwrap_or(0))
             .build()
             .map_err(|e| Error::Config(format!("thread pool: {e}")))?;
+        let bands = pool.install(|| stepper.band_layout().1);
         let (state, seconds) = pool.install(|| -> Result<_> {
             let mut warm = start.clone();
             stepper.run(&mut warm, args.warmup, &NoSource)?;
@@ -188,6 +206,7 @@ impl IonicVisitor for TimedRun<'_> {
             states,
             seconds,
             threads: pool.current_num_threads(),
+            bands,
         })
     }
 }
@@ -304,7 +323,7 @@ pub fn run(args: Args) -> Result<()> {
         _ => String::new(),
     };
     say!(
-        "{{\"impl\": \"cardiomech\", \"model\": \"{}\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\"{kernel}, \"cpu\": \"{}\", \"threads\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}{sums}}}",
+        "{{\"impl\": \"cardiomech\", \"model\": \"{}\", \"nx\": {}, \"ny\": {}, \"steps\": {}, \"scheme\": \"{}\", \"precision\": \"{}\"{kernel}, \"cpu\": \"{}\", \"threads\": {}, \"bands\": {}, \"seconds\": {:.6}, \"cell_updates_per_s\": {:.6e}, \"checksum_sum_v\": {:e}{sums}}}",
         config.ionic.name(),
         grid.nx(),
         grid.ny(),
@@ -313,6 +332,7 @@ pub fn run(args: Args) -> Result<()> {
         args.precision,
         Cpu::host().model_name,
         run.threads,
+        run.bands,
         run.seconds,
         updates / run.seconds,
         run.v.iter().sum::<f64>(),

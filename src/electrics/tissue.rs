@@ -576,7 +576,7 @@ impl<T: Real, M: IonicModel<T>, D: DiffusionOperator<T>> TissueStepper<M, D, T> 
     /// the module docs).
     fn band_rows(&self) -> usize {
         let ny = self.grid().ny();
-        let bands = rayon::current_num_threads() * self.bands_per_thread;
+        let bands = rayon::current_num_threads().saturating_mul(self.bands_per_thread);
         ny.div_ceil(bands).max(self.min_band_rows)
     }
 
