@@ -118,6 +118,40 @@ fn rigid_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// `RUN_STEPS` steps of the rigid 200² tissue (semi-implicit, `f64` and `f32`) at 1, 2 and
+/// 4 bands per thread of the parallel region (`TissueStepper::with_bands_per_thread`;
+/// the default is `BANDS_PER_THREAD`): the measurement behind that default, to repeat on
+/// another CPU (`cargo bench --bench electrics -- rigid_bands`).
+fn rigid_bands(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rigid_bands");
+    let tissue = Tissue {
+        grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
+        ..Tissue::default()
+    };
+    let prerun = Prerun {
+        t_end: 40.0,
+        ..Prerun::default()
+    };
+    let start = prerun.run_paper_in::<f64>(&tissue).unwrap();
+    for bands in [1, 2, 4] {
+        let mut state = start.clone();
+        let mut stepper = tissue
+            .paper_stepper_in::<f64>()
+            .and_then(|s| s.with_bands_per_thread(bands))
+            .unwrap();
+        let name = format!("f64-{bands}-per-thread");
+        bench_run(&mut group, &name, &mut stepper, &mut state, &NoSource);
+        let mut state = start.to_precision::<f32>().unwrap();
+        let mut stepper = tissue
+            .paper_stepper_in::<f32>()
+            .and_then(|s| s.with_bands_per_thread(bands))
+            .unwrap();
+        let name = format!("f32-{bands}-per-thread");
+        bench_run(&mut group, &name, &mut stepper, &mut state, &NoSource);
+    }
+    group.finish();
+}
+
 /// Nodal deformation gradient `F` (row-major) of a uniform stretch `diag(1.1, 0.95)`
 /// plus a smooth periodic perturbation of a few per cent.
 fn deformation_gradient(grid: &Grid, x: f64, y: f64) -> [f64; 4] {
@@ -357,6 +391,6 @@ fn ionic_models(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = rigid_step, tensor_step, ap_kernel, kernel_variants, ionic_models
+    targets = rigid_step, rigid_bands, tensor_step, ap_kernel, kernel_variants, ionic_models
 }
 criterion_main!(benches);
