@@ -124,32 +124,29 @@ fn rigid_step(c: &mut Criterion) {
 /// another CPU (`cargo bench --bench electrics -- rigid_bands`).
 fn rigid_bands(c: &mut Criterion) {
     let mut group = c.benchmark_group("rigid_bands");
-    let tissue = Tissue {
-        grid: Grid::try_new(200, 200, 1.0, [-100.0, -100.0]).unwrap(),
-        ..Tissue::default()
-    };
-    let prerun = Prerun {
-        t_end: 40.0,
-        ..Prerun::default()
-    };
-    let start = prerun.run_paper_in::<f64>(&tissue).unwrap();
+    let (tissue, start) = common::paper_tissue_at_40();
     for bands in [1, 2, 4] {
-        let mut state = start.clone();
-        let mut stepper = tissue
-            .paper_stepper_in::<f64>()
-            .and_then(|s| s.with_bands_per_thread(bands))
-            .unwrap();
-        let name = format!("f64-{bands}-per-thread");
-        bench_run(&mut group, &name, &mut stepper, &mut state, &NoSource);
-        let mut state = start.to_precision::<f32>().unwrap();
-        let mut stepper = tissue
-            .paper_stepper_in::<f32>()
-            .and_then(|s| s.with_bands_per_thread(bands))
-            .unwrap();
-        let name = format!("f32-{bands}-per-thread");
-        bench_run(&mut group, &name, &mut stepper, &mut state, &NoSource);
+        bands_run::<f64>(&mut group, &tissue, &start, bands);
+        bands_run::<f32>(&mut group, &tissue, &start, bands);
     }
     group.finish();
+}
+
+/// One `rigid_bands` benchmark: `RUN_STEPS` steps from `start` in `T` at `bands` bands
+/// per thread.
+fn bands_run<T: Real>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    tissue: &Tissue,
+    start: &TissueState,
+    bands: usize,
+) {
+    let mut state = start.to_precision::<T>().unwrap();
+    let mut stepper = tissue
+        .paper_stepper_in::<T>()
+        .and_then(|s| s.with_bands_per_thread(bands))
+        .unwrap();
+    let name = format!("{}-{bands}-per-thread", T::NAME);
+    bench_run(group, &name, &mut stepper, &mut state, &NoSource);
 }
 
 /// Nodal deformation gradient `F` (row-major) of a uniform stretch `diag(1.1, 0.95)`
