@@ -231,12 +231,17 @@ def report_scaling(rows):
           "(range) |\n|---|---|---|---|---|---|---|")
     for label in dict.fromkeys(r["label"] for r in rows):
         mine = [r for r in rows if r["label"] == label]
-        ups = sorted(r["speedup"] for r in mine)
-        q = statistics.quantiles(ups, n=4) if len(ups) > 1 else ups * 3
-        print(f"| {label} | {mine[0]['kernel'] or '–'} | {len(ups)} | "
-              f"{statistics.median(ups):.2f} | {q[0]:.2f}–{q[2]:.2f} | {span(ups)} | "
+        ups = [r["speedup"] for r in mine]
+        print(f"| {label} | {mine[0]['kernel'] or '–'} | {len(ups)} | {spread(ups)} | "
               f"{span([r['one'] for r in mine], '{:.2e}')} |")
     print()
+
+
+def spread(values):
+    """`median | quartiles | range` table cells of a list of ratios."""
+    values = sorted(values)
+    q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
+    return f"{statistics.median(values):.2f} | {q[0]:.2f}–{q[2]:.2f} | {span(values)}"
 
 
 def report_pairs(pairs):
@@ -247,11 +252,9 @@ def report_pairs(pairs):
           "numba's rate (range) |\n|---|---|---|---|---|---|---|---|")
     for key in dict.fromkeys((r["threads"], r["label"]) for r in pairs):
         mine = [r for r in pairs if (r["threads"], r["label"]) == key]
-        ratios = sorted(r["ratio"] for r in mine)
-        q = statistics.quantiles(ratios, n=4) if len(ratios) > 1 else ratios * 3
+        ratios = [r["ratio"] for r in mine]
         print(f"| {key[0]} | {key[1]} | {mine[0]['kernel'] or '–'} | {len(ratios)} | "
-              f"{statistics.median(ratios):.2f} | {q[0]:.2f}–{q[2]:.2f} | {span(ratios)} | "
-              f"{span([r['numba'] for r in mine], '{:.2e}')} |")
+              f"{spread(ratios)} | {span([r['numba'] for r in mine], '{:.2e}')} |")
     print()
 
 
